@@ -1,0 +1,34 @@
+# The two commands of the README:
+#   make run   - set up the virtual environment and run the package's main job
+#   make test  - set up the virtual environment (with test tools) and run every test
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+OUT ?= results
+
+.PHONY: run test bench clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+
+$(VENV)/.runtime: requirements.txt setup.py | $(BIN)/python
+	$(BIN)/pip install -q -r requirements.txt
+	$(BIN)/pip install -q --no-deps -e .
+	touch $@
+
+$(VENV)/.testing: requirements-test.txt $(VENV)/.runtime
+	$(BIN)/pip install -q -r requirements-test.txt
+	touch $@
+
+run: $(VENV)/.runtime
+	$(BIN)/puma-fuzzy-ctc compare --out $(OUT)/compare
+
+test: $(VENV)/.testing
+	$(BIN)/python -m pytest
+
+bench: $(VENV)/.runtime
+	$(BIN)/puma-fuzzy-ctc bench
+
+clean:
+	rm -rf $(VENV) build install log *.egg-info

@@ -1,0 +1,18 @@
+# Reference scenarios. Angles rad, rates rad/s, times s. The arm starts at rest at `start`.
+# Armstrong's zero pose is the arm stretched horizontally.
+scenarios:
+  step:
+    kind: step
+    description: step of 1 rad on every joint at t = 0
+    start: [0.0, 0.0, 0.0]
+    target: [1.0, 1.0, 1.0]
+    t_step: 0.0
+    duration: 5.0
+  ramp:
+    kind: ramp
+    description: ramp at 0.5 rad/s on every joint for 2 s, then hold at 1 rad
+    start: [0.0, 0.0, 0.0]
+    rate: [0.5, 0.5, 0.5]
+    t_start: 0.0
+    t_end: 2.0
+    duration: 5.0

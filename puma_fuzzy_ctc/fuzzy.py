@@ -1,0 +1,242 @@
+"""Two-input PD-like Mamdani fuzzy map with exact min-max-centroid inference.
+
+Inputs ``x1 = Kp e`` and ``x2 = Kd e'`` are saturated to the universe [-6, 6]. Each input
+and the output have seven triangular sets NB NM NS Z PS PM PB with peaks -6, -4, ..., 6 and
+half-width 2 (NB and PB are the halves inside the universe). AND is min, implication clips
+(min), aggregation is max, and the output is the centroid of the aggregate over [-6, 6].
+
+The centroid is computed in closed form, not by sampling the universe. Adjacent output sets
+overlap only on one interval between their peaks, so
+
+    integral(max of clipped sets) = sum(clipped set areas) - sum(adjacent overlaps),
+
+and each term (a clipped triangle, a clipped half triangle at the edges, or the clipped
+overlap triangle of height 1/2) has an exact area and first moment. The result is exact up
+to floating-point rounding (see docs/fuzzy.md for the derivation).
+
+Rule tables are 7x7 integer arrays ``table[i, j]`` giving the consequent set index (0..6,
+NB..PB) of the rule ``IF x1 is set i AND x2 is set j``.
+
+References
+----------
+M. Margaliot, G. Langholz, "Fuzzy Lyapunov-based approach to the design of fuzzy
+controllers", Fuzzy Sets and Systems 106 (1999) 49-59.
+"""
+
+import numba
+import numpy as np
+
+__all__ = ['SET_NAMES', 'UNIVERSE', 'PEAKS', 'HALF_WIDTH', 'FuzzyPD', 'standard_table',
+           'lyapunov_table', 'lyapunov_rule_report', 'rule_table', 'format_table',
+           'RULE_SETS']
+
+SET_NAMES = ('NB', 'NM', 'NS', 'Z', 'PS', 'PM', 'PB')
+UNIVERSE = 6.0
+HALF_WIDTH = 2.0
+PEAKS = np.linspace(-UNIVERSE, UNIVERSE, 7)
+RULE_SETS = ('standard', 'lyapunov')
+
+_jit = numba.njit(cache=True, nogil=True)
+
+
+@_jit
+def _cell(x):
+    """Return (cell index i in 0..5, fraction a in [0, 1]) of a saturated input."""
+    if x > UNIVERSE:
+        x = UNIVERSE
+    elif x < -UNIVERSE:
+        x = -UNIVERSE
+    s = (x + UNIVERSE) / HALF_WIDTH
+    i = int(np.floor(s))
+    if i > 5:
+        i = 5
+    return i, s - i
+
+
+@_jit
+def fuzzy_pd(x1, x2, table):
+    """Exact min-max-centroid output for scaled inputs ``x1``, ``x2`` (scalars).
+
+    ``table`` is an int array of shape (7, 7) of consequent set indices.
+    """
+    i, a = _cell(x1)
+    j, b = _cell(x2)
+    w = np.zeros(7)
+    # The four rules that can fire: sets (i, i+1) of x1 times (j, j+1) of x2.
+    for di in range(2):
+        mu1 = a if di else 1.0 - a
+        for dj in range(2):
+            mu2 = b if dj else 1.0 - b
+            s = mu1 if mu1 < mu2 else mu2
+            k = table[i + di, j + dj]
+            if s > w[k]:
+                w[k] = s
+    area = 0.0
+    moment = 0.0
+    for k in range(7):
+        wk = w[k]
+        if wk <= 0.0:
+            continue
+        c = -UNIVERSE + HALF_WIDTH * k
+        if k == 0 or k == 6:
+            # half triangle inside the universe, clipped at wk
+            ak = wk * (2.0 - wk)
+            mk = 4.0 * ak + 2.0 * wk - (2.0 / 3.0) * wk * wk * wk
+            area += ak
+            moment += mk if k == 6 else -mk
+        else:
+            ak = 2.0 * wk * (2.0 - wk)
+            area += ak
+            moment += c * ak
+    for k in range(6):
+        h = w[k] if w[k] < w[k + 1] else w[k + 1]
+        if h <= 0.0:
+            continue
+        if h > 0.5:
+            h = 0.5
+        ok = h * (2.0 - 2.0 * h)
+        area -= ok
+        moment -= ok * (-UNIVERSE + HALF_WIDTH * k + 1.0)
+    return moment / area
+
+
+@_jit
+def _fuzzy_batch(x1, x2, table, out):
+    for n in range(x1.shape[0]):
+        out[n] = fuzzy_pd(x1[n], x2[n], table)
+
+
+def standard_table():
+    """PD-like table ``out = sat(i + j)`` on indices -3..3 (FLCTC), as set indices 0..6."""
+    idx = np.arange(-3, 4)
+    return (np.clip(idx[:, None] + idx[None, :], -3, 3) + 3).astype(np.int64)
+
+
+def lyapunov_rule_report():
+    """Synthesise the Lyapunov table rule by rule and say how each consequent was chosen.
+
+    With ``V = (x1^2 + x2^2) / 2`` and the inner loop ``x2' ~ -u``,
+    ``V' ~ x2 (x1 - u)``. At a rule's peaks ``(c1, c2)``:
+
+    * ``c2 != 0``: admissible consequents satisfy ``c2 (c1 - u) < 0``; the one of smallest
+      ``|u|`` is chosen (no more action than needed). Where none exists (``x1`` at NB or PB
+      with ``x2`` of the same sign), the extreme set in the required direction is taken.
+    * ``c2 == 0``: ``V'`` vanishes at the peak; the rule must push ``x1`` toward zero, so
+      ``u`` takes the sign of ``x1`` with the smallest magnitude (NS or PS; Z at Z).
+
+    Returns
+    -------
+    table : ndarray, shape (7, 7), int
+        Consequent set indices.
+    notes : dict
+        ``(i, j) -> 'strict' | 'extreme' | 'push'`` for every rule.
+    """
+    table = np.zeros((7, 7), dtype=np.int64)
+    notes = {}
+    for i in range(7):
+        c1 = PEAKS[i]
+        for j in range(7):
+            c2 = PEAKS[j]
+            if c2 != 0.0:
+                admissible = [k for k in range(7) if c2 * (c1 - PEAKS[k]) < 0.0]
+                if admissible:
+                    table[i, j] = min(admissible, key=lambda k: abs(PEAKS[k]))
+                    notes[i, j] = 'strict'
+                else:
+                    table[i, j] = 6 if c2 > 0 else 0
+                    notes[i, j] = 'extreme'
+            else:
+                table[i, j] = 3 + int(np.sign(c1))
+                notes[i, j] = 'push'
+    return table, notes
+
+
+def lyapunov_table():
+    """The fuzzy-Lyapunov-synthesis table (Lyapunov FLCTC), set indices 0..6."""
+    return lyapunov_rule_report()[0]
+
+
+def rule_table(rules):
+    """Return a validated (7, 7) int table from a name or an explicit table.
+
+    Parameters
+    ----------
+    rules : {'standard', 'lyapunov'} or array_like, shape (7, 7)
+        A table name, or consequent indices 0..6 (NB..PB), or set names.
+    """
+    if isinstance(rules, str):
+        if rules == 'standard':
+            return standard_table()
+        if rules == 'lyapunov':
+            return lyapunov_table()
+        raise ValueError(f'unknown rule table {rules!r}; choose one of {list(RULE_SETS)} '
+                         f'or give a 7x7 table')
+    arr = np.asarray(rules)
+    if arr.shape != (7, 7):
+        raise ValueError(f'rules must be a 7x7 table; got shape {arr.shape}')
+    if arr.dtype.kind in 'US':
+        lookup = {n: k for k, n in enumerate(SET_NAMES)}
+        bad = sorted({str(v) for v in arr.ravel() if str(v) not in lookup})
+        if bad:
+            raise ValueError(f'rules contains unknown set names {bad}; use {list(SET_NAMES)}')
+        arr = np.vectorize(lookup.__getitem__)(arr)
+    if arr.dtype.kind not in 'iu' and not np.all(np.equal(np.mod(arr, 1), 0)):
+        raise ValueError('rules must hold integer set indices 0..6 (NB..PB) or set names')
+    arr = arr.astype(np.int64)
+    if arr.min() < 0 or arr.max() > 6:
+        raise ValueError('rules must hold set indices 0..6 (NB..PB)')
+    return np.ascontiguousarray(arr)
+
+
+def format_table(table):
+    """Render a rule table as a Markdown table (rows x1, columns x2)."""
+    head = '| x1 \\ x2 | ' + ' | '.join(SET_NAMES) + ' |'
+    sep = '|---' * 8 + '|'
+    rows = [f'| {SET_NAMES[i]} | ' + ' | '.join(SET_NAMES[k] for k in table[i]) + ' |'
+            for i in range(7)]
+    return '\n'.join([head, sep] + rows)
+
+
+class FuzzyPD:
+    """Two-input PD-like fuzzy map ``u = F(x1, x2)`` with exact centroid inference.
+
+    Parameters
+    ----------
+    rules : {'standard', 'lyapunov'} or array_like, shape (7, 7)
+        The rule base: the PD-like table of FLCTC, the fuzzy-Lyapunov-synthesis table,
+        or an explicit table of consequent set indices (0..6) or names.
+    """
+
+    def __init__(self, rules='standard'):
+        self.table = rule_table(rules)
+        self.name = rules if isinstance(rules, str) else 'custom'
+
+    def evaluate(self, x1, x2):
+        """Evaluate the map on scaled inputs.
+
+        Parameters
+        ----------
+        x1, x2 : array_like, broadcastable to a common shape (...)
+            Scaled error and error rate (``Kp e`` and ``Kd e'``); values outside [-6, 6]
+            are saturated to the universe.
+
+        Returns
+        -------
+        ndarray or float, shape (...)
+            Defuzzified output in [-16/3, 16/3].
+        """
+        a1 = np.asarray(x1, dtype=float)
+        a2 = np.asarray(x2, dtype=float)
+        for name, arr in (('x1', a1), ('x2', a2)):
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f'{name} contains NaN or infinite values')
+        shape = np.broadcast_shapes(a1.shape, a2.shape)
+        f1 = np.ascontiguousarray(np.broadcast_to(a1, shape)).ravel()
+        f2 = np.ascontiguousarray(np.broadcast_to(a2, shape)).ravel()
+        out = np.empty(f1.shape[0])
+        _fuzzy_batch(f1, f2, self.table, out)
+        if shape == ():
+            return float(out[0])
+        return out.reshape(shape)
+
+    __call__ = evaluate

@@ -1,0 +1,40 @@
+"""Where the package's installed files (config YAML) live."""
+
+import os
+import sys
+from pathlib import Path
+
+__all__ = ['config_dir', 'config_path']
+
+_PACKAGE = 'puma_fuzzy_ctc'
+
+
+def config_dir():
+    """Return the directory holding the package's config YAML files.
+
+    Looks, in order, at ``$PUMA_FUZZY_CTC_CONFIG``, the source tree (editable
+    install), the colcon/ament share directory next to the installed package, and
+    ``sys.prefix/share``.
+    """
+    candidates = []
+    env = os.environ.get('PUMA_FUZZY_CTC_CONFIG')
+    if env:
+        candidates.append(Path(env))
+    here = Path(__file__).resolve().parent
+    candidates.append(here.parent / 'config')
+    # colcon: install/<pkg>/lib/python3.X/site-packages/<pkg> -> install/<pkg>/share/<pkg>
+    for parent in here.parents:
+        candidates.append(parent / 'share' / _PACKAGE / 'config')
+        if parent.name == 'lib':
+            break
+    candidates.append(Path(sys.prefix) / 'share' / _PACKAGE / 'config')
+    for cand in candidates:
+        if (cand / 'puma_fuzzy_ctc.yaml').is_file() or (cand / 'params_armstrong1986.yaml').is_file():
+            return cand
+    raise FileNotFoundError(
+        'cannot find the puma_fuzzy_ctc config directory; set PUMA_FUZZY_CTC_CONFIG to it')
+
+
+def config_path(name):
+    """Return the path of config file ``name`` (e.g. ``'scenarios.yaml'``)."""
+    return config_dir() / name
