@@ -24,7 +24,6 @@ setup(
     maintainer_email='maintainers@puma-fuzzy-ctc.invalid',
     description='Fuzzy computed-torque control of a PUMA-560 (ROS 2 Jazzy).',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'puma-fuzzy-ctc = puma_fuzzy_ctc.cli:main',
