@@ -1,0 +1,56 @@
+"""PNG figures (matplotlib, Agg backend: no screen needed)."""
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+
+__all__ = ['plot_tracking', 'plot_errors']
+
+_COLOURS = {'pd': 'tab:blue', 'flc': 'tab:orange', 'lyapunov': 'tab:green'}
+_LABELS = {'pd': 'PD-CTC', 'flc': 'FLCTC', 'lyapunov': 'Lyapunov FLCTC'}
+
+
+def _label(name):
+    return _LABELS.get(name, name)
+
+
+def plot_tracking(path, runs, title):
+    """Each joint against its reference, one subplot per joint.
+
+    ``runs`` maps a label (mode) to an object with ``t``, ``q`` (T, 3) and ``q_ref``.
+    """
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    first = next(iter(runs.values()))
+    for j, ax in enumerate(axes):
+        ax.plot(first.t, first.q_ref[:, j], 'k--', lw=1.2, label='reference')
+        for name, run in runs.items():
+            ax.plot(run.t, run.q[:, j], color=_COLOURS.get(name), lw=1.1, label=_label(name))
+        ax.set_ylabel(f'theta {j + 1} [rad]')
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc='best', fontsize=8)
+    axes[-1].set_xlabel('time [s]')
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_errors(path, runs, title):
+    """Tracking error ``q_ref - q`` per link, one subplot per joint."""
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for j, ax in enumerate(axes):
+        for name, run in runs.items():
+            ax.plot(run.t, run.q_ref[:, j] - run.q[:, j], color=_COLOURS.get(name), lw=1.1,
+                    label=_label(name))
+        ax.axhline(0.0, color='k', lw=0.6)
+        ax.set_ylabel(f'error link {j + 1} [rad]')
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc='best', fontsize=8)
+    axes[-1].set_xlabel('time [s]')
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
