@@ -39,11 +39,24 @@ _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 
 
 @_jit
-def mass_terms(q1, q2, q3, p):
-    """Return (a11, a12, a13, a22, a23, a33) of the symmetric inertia matrix A(q)."""
+def trig_terms(q2, q3):
+    """Return (s2, c2, s3, c3, s23, c23, s223, c223) from two sin/cos pairs.
+
+    The model needs eight trigonometric values; angle-addition formulas give six of them
+    from sin and cos of q2 and q3, which is what keeps the simulation fast.
+    """
     s2, c2 = np.sin(q2), np.cos(q2)
     s3, c3 = np.sin(q3), np.cos(q3)
-    s23, c23 = np.sin(q2 + q3), np.cos(q2 + q3)
+    s23 = s2 * c3 + c2 * s3
+    c23 = c2 * c3 - s2 * s3
+    s223 = s2 * c23 + c2 * s23
+    c223 = c2 * c23 - s2 * s23
+    return s2, c2, s3, c3, s23, c23, s223, c223
+
+
+@_jit
+def _mass(tr, p):
+    s2, c2, s3, c3, s23, c23, _, _ = tr
     a11 = (p[IM1] + p[I1] + p[I3] * c2 * c2 + p[I7] * s23 * s23 + p[I10] * s23 * c23
            + p[I11] * s2 * c2 + p[I21] * s23 * s23
            + 2.0 * (p[I5] * c2 * s23 + p[I12] * c2 * c23 + p[I15] * s23 * s23
@@ -57,12 +70,8 @@ def mass_terms(q1, q2, q3, p):
 
 
 @_jit
-def velocity_terms(q1, q2, q3, v1, v2, v3, p):
-    """Return B(q)[q'q'] + C(q)[q'^2] as a 3-tuple."""
-    s2, c2 = np.sin(q2), np.cos(q2)
-    s3, c3 = np.sin(q3), np.cos(q3)
-    s23, c23 = np.sin(q2 + q3), np.cos(q2 + q3)
-    s223, c223 = np.sin(2.0 * q2 + q3), np.cos(2.0 * q2 + q3)
+def _velocity(tr, v1, v2, v3, p):
+    s2, c2, s3, c3, s23, c23, s223, c223 = tr
     one_m_2s23 = 1.0 - 2.0 * s23 * s23
     common = (p[I7] * s23 * c23 + 2.0 * p[I15] * s23 * c23 + p[I21] * s23 * c23
               + p[I22] * one_m_2s23)
@@ -82,13 +91,29 @@ def velocity_terms(q1, q2, q3, v1, v2, v3, p):
 
 
 @_jit
-def gravity_terms(q1, q2, q3, p):
-    """Return G(q) as a 3-tuple (the torque that holds the arm still)."""
-    s2, c2 = np.sin(q2), np.cos(q2)
-    s23, c23 = np.sin(q2 + q3), np.cos(q2 + q3)
+def _gravity(tr, p):
+    s2, c2, _, _, s23, c23, _, _ = tr
     g3 = p[G2] * s23 + p[G4] * c23 + p[G5] * s23
     g2 = p[G1] * c2 + p[G3] * s2 + g3
     return 0.0, g2, g3
+
+
+@_jit
+def mass_terms(q1, q2, q3, p):
+    """Return (a11, a12, a13, a22, a23, a33) of the symmetric inertia matrix A(q)."""
+    return _mass(trig_terms(q2, q3), p)
+
+
+@_jit
+def velocity_terms(q1, q2, q3, v1, v2, v3, p):
+    """Return B(q)[q'q'] + C(q)[q'^2] as a 3-tuple."""
+    return _velocity(trig_terms(q2, q3), v1, v2, v3, p)
+
+
+@_jit
+def gravity_terms(q1, q2, q3, p):
+    """Return G(q) as a 3-tuple (the torque that holds the arm still)."""
+    return _gravity(trig_terms(q2, q3), p)
 
 
 @_jit
@@ -109,18 +134,20 @@ def solve_sym3(a11, a12, a13, a22, a23, a33, r1, r2, r3):
 @_jit
 def forward_terms(q1, q2, q3, v1, v2, v3, t1, t2, t3, p):
     """Return q'' = A^-1 (tau - B[q'q'] - C[q'^2] - G) as a 3-tuple."""
-    a11, a12, a13, a22, a23, a33 = mass_terms(q1, q2, q3, p)
-    n1, n2, n3 = velocity_terms(q1, q2, q3, v1, v2, v3, p)
-    _, g2, g3 = gravity_terms(q1, q2, q3, p)
+    tr = trig_terms(q2, q3)
+    a11, a12, a13, a22, a23, a33 = _mass(tr, p)
+    n1, n2, n3 = _velocity(tr, v1, v2, v3, p)
+    _, g2, g3 = _gravity(tr, p)
     return solve_sym3(a11, a12, a13, a22, a23, a33, t1 - n1, t2 - n2 - g2, t3 - n3 - g3)
 
 
 @_jit
 def inverse_terms(q1, q2, q3, v1, v2, v3, a1, a2, a3, p):
     """Return tau = A q'' + B[q'q'] + C[q'^2] + G as a 3-tuple."""
-    a11, a12, a13, a22, a23, a33 = mass_terms(q1, q2, q3, p)
-    n1, n2, n3 = velocity_terms(q1, q2, q3, v1, v2, v3, p)
-    _, g2, g3 = gravity_terms(q1, q2, q3, p)
+    tr = trig_terms(q2, q3)
+    a11, a12, a13, a22, a23, a33 = _mass(tr, p)
+    n1, n2, n3 = _velocity(tr, v1, v2, v3, p)
+    _, g2, g3 = _gravity(tr, p)
     return (a11 * a1 + a12 * a2 + a13 * a3 + n1,
             a12 * a1 + a22 * a2 + a23 * a3 + n2 + g2,
             a13 * a1 + a23 * a2 + a33 * a3 + n3 + g3)
@@ -203,7 +230,12 @@ class Puma560:
         return self.params.shape[:-1]
 
     def _flat(self, *arrays):
-        shape = np.broadcast_shapes(self.batch_shape, *(a.shape[:-1] for a in arrays))
+        try:
+            shape = np.broadcast_shapes(self.batch_shape, *(a.shape[:-1] for a in arrays))
+        except ValueError:
+            raise ValueError(
+                f'the batch shapes of the arguments {[a.shape[:-1] for a in arrays]} and of '
+                f'the parameters {self.batch_shape} do not broadcast') from None
         flat = [np.ascontiguousarray(np.broadcast_to(a, shape + (N_JOINTS,)).reshape(-1, 3))
                 for a in arrays]
         p = np.ascontiguousarray(

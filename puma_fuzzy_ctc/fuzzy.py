@@ -54,56 +54,72 @@ def _cell(x):
 
 
 @_jit
+def _set_terms(k, w):
+    """Area and first moment of output set ``k`` clipped at level ``w``."""
+    if k == 0 or k == 6:
+        # half triangle inside the universe (support [4, 6] for PB), clipped at w
+        area = w * (2.0 - w)
+        moment = 4.0 * area + 2.0 * w - (2.0 / 3.0) * w * w * w
+        return area, (moment if k == 6 else -moment)
+    area = 2.0 * w * (2.0 - w)
+    return area, (-UNIVERSE + HALF_WIDTH * k) * area
+
+
+@_jit
 def fuzzy_pd(x1, x2, table):
     """Exact min-max-centroid output for scaled inputs ``x1``, ``x2`` (scalars).
 
-    ``table`` is an int array of shape (7, 7) of consequent set indices.
+    ``table`` is an int array of shape (7, 7) of consequent set indices. Only the four
+    rules of the input cell can fire; their consequents span a few adjacent output sets,
+    which are visited in order without any allocation.
     """
     i, a = _cell(x1)
     j, b = _cell(x2)
-    w = np.zeros(7)
-    # The four rules that can fire: sets (i, i+1) of x1 times (j, j+1) of x2.
-    for di in range(2):
-        mu1 = a if di else 1.0 - a
-        for dj in range(2):
-            mu2 = b if dj else 1.0 - b
-            s = mu1 if mu1 < mu2 else mu2
-            k = table[i + di, j + dj]
-            if s > w[k]:
-                w[k] = s
+    s00 = min(1.0 - a, 1.0 - b)
+    s01 = min(1.0 - a, b)
+    s10 = min(a, 1.0 - b)
+    s11 = min(a, b)
+    k00, k01 = table[i, j], table[i, j + 1]
+    k10, k11 = table[i + 1, j], table[i + 1, j + 1]
+    lo = min(min(k00, k01), min(k10, k11))
+    hi = max(max(k00, k01), max(k10, k11))
     area = 0.0
     moment = 0.0
-    for k in range(7):
-        wk = w[k]
-        if wk <= 0.0:
-            continue
-        c = -UNIVERSE + HALF_WIDTH * k
-        if k == 0 or k == 6:
-            # half triangle inside the universe, clipped at wk
-            ak = wk * (2.0 - wk)
-            mk = 4.0 * ak + 2.0 * wk - (2.0 / 3.0) * wk * wk * wk
+    w_prev = 0.0
+    for k in range(lo, hi + 1):
+        w = 0.0
+        if k00 == k and s00 > w:
+            w = s00
+        if k01 == k and s01 > w:
+            w = s01
+        if k10 == k and s10 > w:
+            w = s10
+        if k11 == k and s11 > w:
+            w = s11
+        if w > 0.0:
+            ak, mk = _set_terms(k, w)
             area += ak
-            moment += mk if k == 6 else -mk
-        else:
-            ak = 2.0 * wk * (2.0 - wk)
-            area += ak
-            moment += c * ak
-    for k in range(6):
-        h = w[k] if w[k] < w[k + 1] else w[k + 1]
-        if h <= 0.0:
-            continue
-        if h > 0.5:
-            h = 0.5
-        ok = h * (2.0 - 2.0 * h)
-        area -= ok
-        moment -= ok * (-UNIVERSE + HALF_WIDTH * k + 1.0)
+            moment += mk
+            # overlap with the previous set: min of the two clipped triangles, a triangle
+            # of height 1/2 centred between the peaks, clipped at the lower level
+            h = min(w, w_prev, 0.5)
+            if h > 0.0:
+                ok = h * (2.0 - 2.0 * h)
+                area -= ok
+                moment -= ok * (-UNIVERSE + HALF_WIDTH * k - 1.0)
+        w_prev = w
     return moment / area
 
 
 @_jit
 def _fuzzy_batch(x1, x2, table, out):
+    """Evaluate flat arrays; returns the number of non-finite inputs (then out is unset)."""
+    for n in range(x1.shape[0]):
+        if not (np.isfinite(x1[n]) and np.isfinite(x2[n])):
+            return n + 1
     for n in range(x1.shape[0]):
         out[n] = fuzzy_pd(x1[n], x2[n], table)
+    return 0
 
 
 def standard_table():
@@ -227,14 +243,18 @@ class FuzzyPD:
         """
         a1 = np.asarray(x1, dtype=float)
         a2 = np.asarray(x2, dtype=float)
-        for name, arr in (('x1', a1), ('x2', a2)):
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f'{name} contains NaN or infinite values')
-        shape = np.broadcast_shapes(a1.shape, a2.shape)
-        f1 = np.ascontiguousarray(np.broadcast_to(a1, shape)).ravel()
-        f2 = np.ascontiguousarray(np.broadcast_to(a2, shape)).ravel()
+        if a1.shape == a2.shape and a1.ndim == 1:
+            f1, f2, shape = a1, a2, a1.shape  # the common case: no broadcasting needed
+        else:
+            shape = np.broadcast_shapes(a1.shape, a2.shape)
+            f1 = np.broadcast_to(a1, shape).ravel()
+            f2 = np.broadcast_to(a2, shape).ravel()
         out = np.empty(f1.shape[0])
-        _fuzzy_batch(f1, f2, self.table, out)
+        bad = _fuzzy_batch(np.ascontiguousarray(f1), np.ascontiguousarray(f2), self.table,
+                           out)
+        if bad:
+            name = 'x1' if not np.isfinite(f1[bad - 1]) else 'x2'
+            raise ValueError(f'{name} contains NaN or infinite values')
         if shape == ():
             return float(out[0])
         return out.reshape(shape)

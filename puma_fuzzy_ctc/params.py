@@ -6,6 +6,7 @@ Sets are read from YAML files in the package's ``config/`` directory
 (``params_<name>.yaml``) or from any YAML path with the same layout.
 """
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -88,7 +89,7 @@ class ParameterSet:
         if not isinstance(constants, dict):
             raise ValueError(f'parameter set {name!r}: "constants" must be a mapping of '
                              f'constant names to [value, range]')
-        unknown = sorted(set(constants) - set(PARAM_NAMES))
+        unknown = sorted(set(constants) - set(PARAM_NAMES), key=str)
         if unknown:
             raise ValueError(f'parameter set {name!r}: unknown constants {unknown}; '
                              f'expected names from {PARAM_NAMES[0]}..{PARAM_NAMES[-1]}')
@@ -98,14 +99,19 @@ class ParameterSet:
         values, ranges = np.empty(N_PARAMS), np.empty(N_PARAMS)
         for k, key in enumerate(PARAM_NAMES):
             entry = constants[key]
-            if isinstance(entry, (int, float)):
+            if _is_number(entry):
                 entry = [entry, 0.0]
-            try:
-                values[k], ranges[k] = (float(x) for x in entry)
-            except (TypeError, ValueError):
+            if (not isinstance(entry, (list, tuple)) or len(entry) != 2
+                    or not all(_is_number(x) for x in entry)):
                 raise ValueError(f'parameter set {name!r}: constant {key} must be a number '
-                                 f'or [value, range]; got {entry!r}') from None
+                                 f'or [value, range]; got {entry!r}')
+            values[k], ranges[k] = float(entry[0]), float(entry[1])
         return cls(str(name), values, ranges, str(source)).validate()
+
+
+def _is_number(x):
+    """True for real numbers, false for bools and strings (YAML's yes/no, quoted text)."""
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
 
 
 def available_sets():
@@ -132,6 +138,17 @@ def load_parameter_set(name_or_path=DEFAULT_SET):
             raise ValueError(f'unknown parameter set {text!r}; choose one of '
                              f'{available_sets()} or give a YAML path')
     try:
+        stamp = path.stat().st_mtime_ns
+    except OSError as exc:
+        raise ValueError(f'cannot read parameter set {str(path)!r}: {exc.strerror}') from None
+    return _load_file(str(path.resolve()), stamp)
+
+
+@functools.lru_cache(maxsize=32)
+def _load_file(path_text, stamp):
+    """Parse a parameter-set YAML once per (path, modification time)."""
+    path = Path(path_text)
+    try:
         data = yaml.safe_load(path.read_text())
     except OSError as exc:
         raise ValueError(f'cannot read parameter set {str(path)!r}: {exc.strerror}') from None
@@ -140,8 +157,12 @@ def load_parameter_set(name_or_path=DEFAULT_SET):
     if not isinstance(data, dict) or 'constants' not in data:
         raise ValueError(f'{str(path)!r} is not a parameter set: it needs a "constants" '
                          f'mapping of I1..I23, Im1..Im6, g1..g5 to [value, range]')
-    return ParameterSet.from_mapping(data.get('name', path.stem), data['constants'],
+    pset = ParameterSet.from_mapping(data.get('name', path.stem), data['constants'],
                                      source=str(path))
+    # cached and shared: make the arrays read-only so no caller can change the cache
+    pset.values.flags.writeable = False
+    pset.ranges.flags.writeable = False
+    return pset
 
 
 def as_param_array(params):

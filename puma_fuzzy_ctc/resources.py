@@ -29,7 +29,7 @@ def config_dir():
             break
     candidates.append(Path(sys.prefix) / 'share' / _PACKAGE / 'config')
     for cand in candidates:
-        if (cand / 'puma_fuzzy_ctc.yaml').is_file() or (cand / 'params_armstrong1986.yaml').is_file():
+        if (cand / 'params_armstrong1986.yaml').is_file():
             return cand
     raise FileNotFoundError(
         'cannot find the puma_fuzzy_ctc config directory; set PUMA_FUZZY_CTC_CONFIG to it')

@@ -25,9 +25,9 @@ __all__ = ['Plant', 'simulate', 'SimResult', 'DEFAULT_DT', 'DEFAULT_SUBSTEPS',
            'DIVERGENCE_LIMITS']
 
 DEFAULT_DT = 1e-3
-#: RK4 steps per control tick. Halving the internal step (4 -> 8) changes every error
-#: metric of the default scenarios by far less than 1 % (test_simulate.py checks it).
-DEFAULT_SUBSTEPS = 4
+#: RK4 steps per control tick. Halving the internal step (1 -> 2) changes every error
+#: metric of the default scenarios by about 1e-11 relative (test_simulate.py checks < 1 %).
+DEFAULT_SUBSTEPS = 1
 #: |q| (rad) and |q'| (rad/s) beyond which a run counts as diverged.
 DIVERGENCE_LIMITS = (100.0, 1000.0)
 

@@ -38,7 +38,7 @@ def add_parser(sub):
     p.add_argument('--duration', type=float, default=0.0,
                    help='override the scenarios\' duration, s')
     p.add_argument('--substeps', type=int, default=None,
-                   help='RK4 steps per 1 ms control tick (default: 4)')
+                   help='RK4 steps per 1 ms control tick (default: 1, see docs/design.md)')
     p.add_argument('--json', default='', metavar='PATH',
                    help='write every setting and metric here (default: OUT/comparison.json)')
     p.add_argument('--out', default='results/compare', metavar='DIR',

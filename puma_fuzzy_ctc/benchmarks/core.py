@@ -1,0 +1,113 @@
+"""Speed of the offline core: fuzzy inference, the control law and simulation.
+
+Run with ``puma-fuzzy-ctc bench core``. Figures are medians over repeated rounds; the
+scikit-fuzzy baseline is measured in the same process run.
+"""
+
+import numpy as np
+
+from .machine import machine_info, median_time
+
+__all__ = ['run', 'TARGETS']
+
+#: name -> (target, unit, 'max' or 'min'), from issue 2.
+TARGETS = {
+    'fuzzy_3joint_us': (10.0, 'us', 'max'),
+    'fuzzy_batch_100k_ms': (20.0, 'ms', 'max'),
+    'sim_10s_realtime_factor': (50.0, 'x real time', 'min'),
+    'sim_256x10s_sim_s_per_s': (1000.0, 'sim s / wall s', 'min'),
+}
+
+
+def _skfuzzy_system(table):
+    try:
+        import skfuzzy as fuzz
+        from skfuzzy import control as ctrl
+    except ImportError:
+        return None
+    from ..fuzzy import PEAKS, SET_NAMES
+    universe = np.linspace(-6.0, 6.0, 1201)
+    x1 = ctrl.Antecedent(universe, 'x1')
+    x2 = ctrl.Antecedent(universe, 'x2')
+    u = ctrl.Consequent(universe, 'u', defuzzify_method='centroid')
+    for var in (x1, x2, u):
+        for name, c in zip(SET_NAMES, PEAKS):
+            var[name] = fuzz.trimf(universe, [c - 2.0, c, c + 2.0])
+    rules = [ctrl.Rule(x1[SET_NAMES[i]] & x2[SET_NAMES[j]], u[SET_NAMES[table[i, j]]])
+             for i in range(7) for j in range(7)]
+    # cache=False: skfuzzy otherwise returns memoised outputs for repeated inputs
+    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules), cache=False)
+
+
+def run(args=None):
+    """Measure the core figures; returns a dict of results with the machine details."""
+    from ..control import ComputedTorqueController
+    from ..fuzzy import FuzzyPD, fuzzy_pd, lyapunov_table
+    from ..reference import load_scenario
+    from ..simulate import simulate
+
+    repeat = getattr(args, 'repeat', 7) if args is not None else 7
+    rng = np.random.default_rng(0)
+    out = {'machine': machine_info(), 'repeat': repeat, 'figures': {}}
+    fig = out['figures']
+
+    fz = FuzzyPD('lyapunov')
+    table = lyapunov_table()
+    x1 = rng.uniform(-6, 6, 3)
+    x2 = rng.uniform(-6, 6, 3)
+    # one 3-joint evaluation through the public array API
+    t_api, _ = median_time(lambda: fz.evaluate(x1, x2), repeat=repeat, number=2000)
+    # the same three evaluations as the controller's 1 kHz path runs them
+
+    def three_scalar():
+        fuzzy_pd(x1[0], x2[0], table)
+        fuzzy_pd(x1[1], x2[1], table)
+        fuzzy_pd(x1[2], x2[2], table)
+    t_kernel, _ = median_time(three_scalar, repeat=repeat, number=2000)
+    fig['fuzzy_3joint_us'] = t_api * 1e6
+    fig['fuzzy_3joint_kernel_us'] = t_kernel * 1e6
+
+    sk = _skfuzzy_system(table)
+    if sk is not None:
+        def sk_three():
+            # fresh inputs each round, so no result can be reused
+            for a, b in rng.uniform(-6, 6, (3, 2)):
+                sk.input['x1'] = a
+                sk.input['x2'] = b
+                sk.compute()
+        t_sk, _ = median_time(sk_three, repeat=max(3, repeat // 2), number=3)
+        fig['skfuzzy_3joint_us'] = t_sk * 1e6
+        fig['speedup_vs_skfuzzy'] = t_sk / t_api
+    else:
+        fig['skfuzzy_3joint_us'] = None
+
+    b1 = rng.uniform(-7, 7, 100_000)
+    b2 = rng.uniform(-7, 7, 100_000)
+    t_batch, _ = median_time(lambda: fz.evaluate(b1, b2), repeat=repeat)
+    fig['fuzzy_batch_100k_ms'] = t_batch * 1e3
+
+    ctrl = ComputedTorqueController('lyapunov')
+    q, qd = np.array([0.1, -0.2, 0.3]), np.array([0.0, 0.1, -0.1])
+    qr, qdr, qddr = np.array([0.5, 0.5, 0.5]), np.zeros(3), np.zeros(3)
+    t_ctrl, _ = median_time(lambda: ctrl.compute(q, qd, qr, qdr, qddr), repeat=repeat,
+                            number=2000)
+    fig['controller_tick_us'] = t_ctrl * 1e6
+
+    scn = load_scenario('step', duration=10.0)
+    t_sim, _ = median_time(lambda: simulate(scn, 'lyapunov'), repeat=max(3, repeat // 2))
+    fig['sim_10s_wall_s'] = t_sim
+    fig['sim_10s_realtime_factor'] = 10.0 / t_sim
+
+    gains = {'kp': rng.uniform(2, 8, (256, 3)), 'kd': rng.uniform(0.5, 2, (256, 3)),
+             'ku': rng.uniform(10, 30, (256, 3))}
+    t_pop, _ = median_time(lambda: simulate(scn, 'lyapunov', gains=gains), repeat=3)
+    fig['sim_256x10s_wall_s'] = t_pop
+    fig['sim_256x10s_sim_s_per_s'] = 2560.0 / t_pop
+
+    out['targets'] = {}
+    for name, (target, unit, sense) in TARGETS.items():
+        value = fig.get(name)
+        ok = value is not None and (value <= target if sense == 'max' else value >= target)
+        out['targets'][name] = {'value': value, 'target': target, 'unit': unit,
+                                'sense': sense, 'met': bool(ok)}
+    return out
