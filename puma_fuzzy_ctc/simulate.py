@@ -71,38 +71,53 @@ def _state_ok(q, qd, qmax, vmax):
     return True
 
 
+@_jit
+def _simulate_one(b, mode, q0, qd0, ref_q, ref_qd, ref_qdd, kp, kd, ku, table, p_nom, p_plant,
+                  limits, dt, substeps, qmax, vmax, q_out, qd_out, tau_out, diverged_step):
+    """Simulate batch element ``b``; element-wise copies only (no array expressions)."""
+    q = np.empty(3)
+    qd = np.empty(3)
+    nq = np.empty(3)
+    nqd = np.empty(3)
+    tau = np.empty(3)
+    for j in range(3):
+        q[j] = q0[b, j]
+        qd[j] = qd0[b, j]
+    kpb, kdb, kub, pb = kp[b], kd[b], ku[b], p_plant[b]
+    diverged_step[b] = -1
+    n_time = ref_q.shape[0]
+    for k in range(n_time):
+        for j in range(3):
+            q_out[b, k, j] = q[j]
+            qd_out[b, k, j] = qd[j]
+        if diverged_step[b] >= 0:
+            for j in range(3):
+                tau_out[b, k, j] = 0.0
+            continue
+        tau[0], tau[1], tau[2] = ctc_torque(
+            mode, q[0], q[1], q[2], qd[0], qd[1], qd[2],
+            ref_q[k, 0], ref_q[k, 1], ref_q[k, 2], ref_qd[k, 0], ref_qd[k, 1], ref_qd[k, 2],
+            ref_qdd[k, 0], ref_qdd[k, 1], ref_qdd[k, 2], kpb, kdb, kub, table, p_nom, limits)
+        for j in range(3):
+            tau_out[b, k, j] = tau[j]
+        if k + 1 == n_time:
+            break
+        rk4_tick(q, qd, tau, pb, dt, substeps, nq, nqd)
+        if _state_ok(nq, nqd, qmax, vmax):
+            for j in range(3):
+                q[j] = nq[j]
+                qd[j] = nqd[j]
+        else:
+            diverged_step[b] = k + 1
+
+
 @numba.njit(cache=True, nogil=True, parallel=True)
 def _simulate_batch(mode, q0, qd0, ref_q, ref_qd, ref_qdd, kp, kd, ku, table, p_nom, p_plant,
                     limits, dt, substeps, qmax, vmax, q_out, qd_out, tau_out, diverged_step):
-    n_batch = q0.shape[0]
-    n_time = ref_q.shape[0]
-    for b in numba.prange(n_batch):
-        q = q0[b].copy()
-        qd = qd0[b].copy()
-        nq = np.empty(3)
-        nqd = np.empty(3)
-        tau = np.empty(3)
-        diverged_step[b] = -1
-        for k in range(n_time):
-            q_out[b, k] = q
-            qd_out[b, k] = qd
-            if diverged_step[b] >= 0:
-                tau_out[b, k] = 0.0
-                continue
-            r, rd, rdd = ref_q[k], ref_qd[k], ref_qdd[k]
-            tau[0], tau[1], tau[2] = ctc_torque(
-                mode, q[0], q[1], q[2], qd[0], qd[1], qd[2], r[0], r[1], r[2],
-                rd[0], rd[1], rd[2], rdd[0], rdd[1], rdd[2], kp[b], kd[b], ku[b], table,
-                p_nom, limits)
-            tau_out[b, k] = tau
-            if k + 1 == n_time:
-                break
-            rk4_tick(q, qd, tau, p_plant[b], dt, substeps, nq, nqd)
-            if _state_ok(nq, nqd, qmax, vmax):
-                q[:] = nq
-                qd[:] = nqd
-            else:
-                diverged_step[b] = k + 1
+    for b in numba.prange(q0.shape[0]):
+        _simulate_one(b, mode, q0, qd0, ref_q, ref_qd, ref_qdd, kp, kd, ku, table, p_nom,
+                      p_plant, limits, dt, substeps, qmax, vmax, q_out, qd_out, tau_out,
+                      diverged_step)
 
 
 @dataclass
