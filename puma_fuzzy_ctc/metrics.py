@@ -63,9 +63,17 @@ def tracking_metrics(t, q, q_ref, tau=None, torque_limits=None, kind=None, start
         raise ValueError(f't must be 1-D with at least 2 samples; got shape {t.shape}')
     if np.any(np.diff(t) <= 0):
         raise ValueError('t must be strictly increasing')
-    e = q_ref - q
-    if e.shape[-2:] != (t.size, 3):
-        raise ValueError(f'q and q_ref must have shape (..., {t.size}, 3); got {e.shape}')
+    if kind not in ('step', 'ramp', None):
+        raise ValueError(f"kind must be 'step', 'ramp' or None; got {kind!r}")
+    for name, arr in (('q', q), ('q_ref', q_ref)):
+        if arr.shape[-2:] != (t.size, 3):
+            raise ValueError(f'q and q_ref must have shape (..., {t.size}, 3) to match t; '
+                             f'got {name} of shape {arr.shape}')
+    try:
+        e = q_ref - q
+    except ValueError:
+        raise ValueError(f'the batch shapes of q {q.shape} and q_ref {q_ref.shape} do not '
+                         f'broadcast') from None
     rel = t - t[0]
     ae = np.abs(e)
     duration = rel[-1]
@@ -79,6 +87,9 @@ def tracking_metrics(t, q, q_ref, tau=None, torque_limits=None, kind=None, start
     out['rms'] = np.sqrt(out['ise'] / duration)
     if tau is not None:
         tau = np.asarray(tau, dtype=float)
+        if tau.shape[-2:] != (t.size, 3):
+            raise ValueError(f'tau must have shape (..., {t.size}, 3) to match t; '
+                             f'got {tau.shape}')
         out['tau_peak'] = np.abs(tau).max(axis=-2)
         out['tau_rms'] = np.sqrt(_trapz(tau * tau, rel) / duration)
         if torque_limits is not None:

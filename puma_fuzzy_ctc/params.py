@@ -181,4 +181,5 @@ def as_param_array(params):
                          f'got shape {arr.shape}')
     if not np.all(np.isfinite(arr)):
         raise ValueError('params contains NaN or infinite values')
-    return np.ascontiguousarray(arr)
+    # always a copy: a controller or plant must never share memory with the caller's draw
+    return np.array(arr, dtype=float, order='C', copy=True)

@@ -208,7 +208,8 @@ class Scenario:
 def _scenario_file(path=None):
     path = config_path('scenarios.yaml') if path is None else path
     try:
-        data = yaml.safe_load(open(path))
+        with open(path) as fh:
+            data = yaml.safe_load(fh)
     except OSError as exc:
         raise ValueError(f'cannot read scenario file {str(path)!r}: {exc.strerror}') from None
     except yaml.YAMLError as exc:
