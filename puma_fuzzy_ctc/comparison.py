@@ -78,7 +78,7 @@ def _gains_for(config):
 
 
 def _step_metrics(scn, res):
-    start = scn.reference.positions[0]
+    start = scn.q0  # a step at t = 0 has a single knot: the start pose is the scenario's
     target = scn.reference.positions[-1]
     kind = 'step' if scn.kind == 'step' else None
     return tracking_metrics(res.t, res.q, res.q_ref, res.tau, res.torque_limits, kind=kind,
