@@ -159,9 +159,17 @@ def ctc_torque(mode, q1, q2, q3, v1, v2, v3, r1, r2, r3, rd1, rd2, rd3, rdd1, rd
         u3 = ku[2] * fuzzy_pd(kp[2] * e3, kd[2] * f3, table)
     t1, t2, t3 = dyn.inverse_terms(q1, q2, q3, v1, v2, v3, rdd1 + u1, rdd2 + u2, rdd3 + u3,
                                    p_nom)
-    return (min(max(t1, -limits[0]), limits[0]),
-            min(max(t2, -limits[1]), limits[1]),
-            min(max(t3, -limits[2]), limits[2]))
+    return _clip(t1, limits[0]), _clip(t2, limits[1]), _clip(t3, limits[2])
+
+
+@_jit
+def _clip(x, limit):
+    """Saturate ``x`` to [-limit, limit]; NaN stays NaN so a caller can see bad input."""
+    if x > limit:
+        return limit
+    if x < -limit:
+        return -limit
+    return x
 
 
 @_jit

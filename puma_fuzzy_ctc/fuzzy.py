@@ -71,8 +71,11 @@ def fuzzy_pd(x1, x2, table):
 
     ``table`` is an int array of shape (7, 7) of consequent set indices. Only the four
     rules of the input cell can fire; their consequents span a few adjacent output sets,
-    which are visited in order without any allocation.
+    which are visited in order without any allocation. A NaN input gives NaN (never an
+    index out of the table).
     """
+    if not (x1 == x1 and x2 == x2):
+        return np.nan
     i, a = _cell(x1)
     j, b = _cell(x2)
     s00 = min(1.0 - a, 1.0 - b)
