@@ -12,9 +12,12 @@ import pytest
 
 CORE = ['puma_fuzzy_ctc.dynamics', 'puma_fuzzy_ctc.params', 'puma_fuzzy_ctc.fuzzy',
         'puma_fuzzy_ctc.control', 'puma_fuzzy_ctc.reference', 'puma_fuzzy_ctc.simulate',
-        'puma_fuzzy_ctc.metrics', 'puma_fuzzy_ctc.resources']
-# Core modules the issue plans; checked as soon as they exist.
-OPTIONAL = ['puma_fuzzy_ctc.tuning', 'puma_fuzzy_ctc.bag']
+        'puma_fuzzy_ctc.metrics', 'puma_fuzzy_ctc.resources', 'puma_fuzzy_ctc.comparison',
+        'puma_fuzzy_ctc.analysis', 'puma_fuzzy_ctc.cli']
+# Modules of later issues; checked as soon as they exist. node_config is the nodes' schema and
+# launcher starts processes: both must load on a machine without ROS.
+OPTIONAL = ['puma_fuzzy_ctc.tuning', 'puma_fuzzy_ctc.bag', 'puma_fuzzy_ctc.node_config',
+            'puma_fuzzy_ctc.launcher']
 
 CHECK = """
 import importlib, sys

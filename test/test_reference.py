@@ -318,3 +318,24 @@ def test_negative_step_time():
 def test_bad_ramp_times(t_start, t_end):
     with pytest.raises(ValueError, match=r'ramp needs 0 <= t_start < t_end'):
         ramp(0.0, 0.5, t_start, t_end)
+
+
+@pytest.mark.parametrize('name', ['step', 'ramp'])
+def test_at_equals_sample_at_every_time(name):
+    # `at` is the controller node's per-tick path; it must agree with `sample` exactly,
+    # including before the first knot, at the knots (right-continuity) and after the last.
+    ref = load_scenario(name).reference
+    knots = np.concatenate([ref.times, ref.times - 1e-12, ref.times + 1e-12])
+    times = np.concatenate([np.linspace(-0.5, 6.0, 1301), knots])
+    for t in times:
+        q, qd, qdd = ref.sample(float(t))
+        aq, aqd, aqdd = ref.at(float(t))
+        np.testing.assert_array_equal(aq, q)
+        np.testing.assert_array_equal(aqd, qd)
+        np.testing.assert_array_equal(aqdd, qdd)
+
+
+def test_at_on_a_step_with_a_later_jump():
+    ref = Reference([0.0, 0.5, 0.5, 1.0], [[0, 0, 0], [0, 0, 0], [1, 2, 3], [1, 2, 3]])
+    assert ref.at(0.4999)[0] == (0.0, 0.0, 0.0)
+    assert ref.at(0.5)[0] == (1.0, 2.0, 3.0)
