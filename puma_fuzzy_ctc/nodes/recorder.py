@@ -1,0 +1,257 @@
+"""The ``recorder`` node: writes every topic of a run to one rosbag2 bag (MCAP, rosbags).
+
+Messages are taken serialised (``raw=True``) and written as they arrive, so nothing is
+deserialised or re-serialised; the log time is the receive time on the system clock (with
+``use_sim_time``: the last recorded ``/clock``). The bag is closed (metadata.yaml, MCAP summary)
+on SIGINT or SIGTERM; every ``flush_period`` the open MCAP chunk is written out, which
+bounds what a SIGKILL loses. Losses (publisher sequence gaps, message-lost events) are
+logged at close and stored as JSON in the bag's ``custom_data``
+(key `puma_fuzzy_ctc.bag.RECORDER_STATS_KEY`). See docs/bags.md.
+
+Parameters: ``output`` (new bag directory), ``topics`` (names to record; known run topics
+need no publisher to be subscribed), ``discover`` (also record topics that appear later),
+``flush_period`` (s), ``qos_depth``, ``executor`` (``events``, the default, uses about a
+quarter of the CPU of ``single_threaded``, which gives every message its sequence number).
+"""
+
+import importlib
+import json
+import signal
+import struct
+import sys
+import time
+
+import rclpy
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from ..bag import (DEFAULT_TOPICS, RECORDER_STATS_KEY, TOPIC_TYPES, TRANSIENT_LOCAL_TOPICS,
+                   BagError, TopicLoss, check_output_path, qos_to_bag)
+
+__all__ = ['RecorderNode', 'main']
+
+_HIDDEN = ('/_',)
+_EXECUTORS = ('events', 'single_threaded')
+_CLOCK = struct.Struct('<iI')   # rosgraph_msgs/Clock after the CDR header
+_DRAIN = 100   # messages taken per callback at most, so other topics get their turn
+
+
+def _msg_class(msgtype):
+    pkg, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
+class RecorderNode(Node):
+    """Subscribes raw to the run's topics and writes one MCAP bag."""
+
+    def __init__(self):
+        super().__init__('recorder')
+        self._stop = None
+        p = self.declare_parameter('output', '').value or time.strftime('bag_%Y%m%d_%H%M%S')
+        self.topics = list(self.declare_parameter('topics', list(DEFAULT_TOPICS)).value)
+        self.discover = bool(self.declare_parameter('discover', False).value)
+        flush = float(self.declare_parameter('flush_period', 0.2).value)
+        self.depth = int(self.declare_parameter('qos_depth', 1000).value)
+        if self.depth < 1:
+            raise BagError(f"parameter 'qos_depth' must be at least 1; got {self.depth}")
+        executor = self.declare_parameter('executor', 'events').value
+        if executor not in _EXECUTORS:
+            raise BagError(f"parameter 'executor' must be one of {', '.join(_EXECUTORS)}; "
+                           f'got {executor!r}')
+        self.events = executor == 'events'
+        self.output = check_output_path(p)
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.typesys import Stores, get_typestore
+        self._typestore = get_typestore(Stores.ROS2_JAZZY)
+        self._writer = Writer(self.output, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        self._sim = self.get_parameter('use_sim_time').value
+        self._sim_now = [None]
+        self._subs = {}    # topic -> (subscription, reliability, durability)
+        self._stats = {}   # topic -> TopicLoss
+        self._conns = {}   # topic -> rosbags connection
+        self._warned = set()
+        for topic in self.topics:
+            if topic in TOPIC_TYPES:
+                self._subscribe(topic, TOPIC_TYPES[topic], self._default_qos(topic))
+        self._poll()
+        self.create_timer(0.5, self._poll)
+        if flush > 0:
+            self.create_timer(flush, self._flush)
+        self.get_logger().info(f'recording {len(self._subs)} topics to {self.output}')
+
+    def _default_qos(self, topic):
+        tl = topic in TRANSIENT_LOCAL_TOPICS
+        return QoSProfile(depth=self.depth, history=HistoryPolicy.KEEP_LAST,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL if tl
+                          else DurabilityPolicy.VOLATILE)
+
+    def _subscribe(self, topic, msgtype, qos):
+        try:
+            cls = _msg_class(msgtype)
+            if topic not in self._conns:
+                self._conns[topic] = self._writer.add_connection(
+                    topic, msgtype, typestore=self._typestore,
+                    offered_qos_profiles=[qos_to_bag(qos)])
+        except (ImportError, AttributeError, KeyError, ValueError) as exc:
+            if topic not in self._warned:
+                self._warned.add(topic)
+                self.get_logger().warning(f'not recording {topic} ({msgtype}): {exc}')
+            return
+        else:
+            # metadata.yaml (written at close) lists the QoS in use; the MCAP channel keeps
+            # the first one.
+            self._conns[topic].ext.offered_qos_profiles[:] = [qos_to_bag(qos)]
+        stats = self._stats.setdefault(topic, TopicLoss(topic))
+        conn, writer_write = self._conns[topic], self._writer.write
+        sim_now, is_clock = self._sim_now, topic == '/clock'
+
+        if not self._sim:
+            write = writer_write
+        else:
+            # Simulated receive time: the last /clock this recorder took (the node's
+            # TimeSource lags behind the drained bursts), the node clock before that.
+            def write(conn, _wall, raw):
+                if is_clock:
+                    sec, nsec = _CLOCK.unpack_from(raw, 4)
+                    sim_now[0] = sec * 1_000_000_000 + nsec
+                now = sim_now[0]
+                writer_write(conn, now if now is not None else clock.now().nanoseconds, raw)
+            clock = self.get_clock()
+
+        holder = []
+
+        def drain():
+            # The executor hands over one message per wake-up; take what else is queued
+            # here, with its message info (sequence number): one executor round per burst.
+            handle = holder[0].handle
+            with handle:
+                for _ in range(_DRAIN):
+                    got = handle.take_message(cls, True)
+                    if got is None:
+                        return
+                    raw, info = got
+                    stats.count(info['publication_sequence_number'])
+                    write(conn, info['received_timestamp'], raw)
+
+        def on_message(raw, info):
+            stats.count(info['publication_sequence_number'])
+            write(conn, info['received_timestamp'], raw)
+            drain()
+
+        def on_raw(raw):
+            # Events executor: its callbacks get no message info (rclpy 7.1 fails on them),
+            # so this message has no sequence number; drained ones do (see TopicLoss).
+            stats.count(None)
+            write(conn, time.time_ns(), raw)
+            drain()
+
+        def on_lost(event):
+            stats.qos_lost += event.total_count_change
+
+        old = self._subs.pop(topic, None)
+        if old is not None:
+            self.destroy_subscription(old[0])
+        sub = self.create_subscription(
+            cls, topic, on_raw if self.events else on_message, qos, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
+        holder.append(sub)
+        self._subs[topic] = (sub, qos.reliability, qos.durability)
+
+    def _poll(self):
+        """Subscribe to new topics and follow the publishers' QoS (as rosbag2 does)."""
+        types = dict(self.get_topic_names_and_types())
+        for topic, tlist in types.items():
+            if topic not in self._subs and not (self.discover or topic in self.topics):
+                continue
+            if topic.startswith(_HIDDEN) or '/_' in topic:
+                continue
+            pubs = self.get_publishers_info_by_topic(topic)
+            if topic in self._stats:
+                st = self._stats[topic]
+                st.max_publishers = max(st.max_publishers, len(pubs))
+            if not pubs:
+                continue
+            rel = (ReliabilityPolicy.RELIABLE
+                   if all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs)
+                   else ReliabilityPolicy.BEST_EFFORT)
+            dur = (DurabilityPolicy.TRANSIENT_LOCAL
+                   if all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                          for p in pubs) else DurabilityPolicy.VOLATILE)
+            current = self._subs.get(topic)
+            if current is not None and current[1:] == (rel, dur):
+                continue
+            msgtype = TOPIC_TYPES.get(topic, tlist[0])
+            if msgtype not in tlist:
+                msgtype = tlist[0]
+            if current is not None:
+                self.get_logger().info(f'{topic}: following its publishers\' QoS '
+                                       f'({rel.name.lower()}, {dur.name.lower()})')
+            self._subscribe(topic, msgtype, QoSProfile(
+                depth=self.depth, history=HistoryPolicy.KEEP_LAST, reliability=rel,
+                durability=dur))
+
+    def _flush(self):
+        storage = self._writer.storage
+        # rosbags writes a chunk only every 1 MiB; close it early to bound a SIGKILL's loss.
+        if storage is not None and storage.chunk.bio.tell():
+            storage.close_chunk()
+            storage.bio.flush()
+
+    def close(self):
+        """Stop recording, store the loss report and close the bag."""
+        for sub, _, _ in self._subs.values():
+            self.destroy_subscription(sub)
+        self._subs.clear()
+        report = {t: s.summary() for t, s in self._stats.items()}
+        lost = {t: r['lost'] for t, r in report.items() if r['lost']}
+        qos_lost = {t: r['qos_lost_events'] for t, r in report.items() if r['qos_lost_events']}
+        self._writer.set_custom_data(RECORDER_STATS_KEY, json.dumps(
+            {'topics': report, 'stop_signal': self._stop}, sort_keys=True))
+        self._writer.close()
+        total = sum(r['received'] for r in report.values())
+        self.get_logger().info(
+            f'bag closed: {self.output} ({total} messages); lost: '
+            f'{lost or "none"}{"; qos lost events: " + str(qos_lost) if qos_lost else ""}')
+
+    def request_stop(self, signum, _frame=None):
+        self._stop = signal.Signals(signum).name
+
+
+def main(args=None):
+    """Console script ``recorder``: record until SIGINT or SIGTERM."""
+    rclpy.init(args=sys.argv if args is None else args,
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    stop = []
+    signal.signal(signal.SIGINT, lambda s, f: stop.append(s))
+    signal.signal(signal.SIGTERM, lambda s, f: stop.append(s))
+    try:
+        try:
+            node = RecorderNode()
+        except BagError as exc:
+            print(f'recorder: error: {exc}', file=sys.stderr)
+            return 2
+        executor = EventsExecutor() if node.events else SingleThreadedExecutor()
+        executor.add_node(node)
+        # spin_once with a timeout returns to Python regularly, so the signal handlers run
+        # (the events executor's spin() does not return on signals).
+        while not stop:
+            executor.spin_once(timeout_sec=0.1)
+        node.request_stop(stop[0])
+        return 0
+    finally:
+        if node is not None and node._writer.storage is not None:
+            node.close()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
