@@ -22,7 +22,7 @@ $(VENV)/.testing: requirements-test.txt $(VENV)/.runtime
 	touch $@
 
 run: $(VENV)/.runtime
-	$(BIN)/puma-fuzzy-ctc compare --out $(OUT)/compare
+	$(BIN)/puma-fuzzy-ctc run --mode lyapunov --scenario step --duration 5 --out $(OUT)/run
 
 test: $(VENV)/.testing
 	$(BIN)/python -m pytest

@@ -26,6 +26,8 @@ def config_dir():
     for parent in here.parents:
         candidates.append(parent / 'share' / _PACKAGE / 'config')
         if parent.name == 'lib':
+            # colcon: the prefix holding lib/ also holds share/
+            candidates.append(parent.parent / 'share' / _PACKAGE / 'config')
             break
     candidates.append(Path(sys.prefix) / 'share' / _PACKAGE / 'config')
     for cand in candidates:

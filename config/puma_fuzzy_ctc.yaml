@@ -1,0 +1,70 @@
+# ROS 2 parameters of every node of puma_fuzzy_ctc (one file for all nodes):
+#   ros2 run puma_fuzzy_ctc plant --ros-args --params-file config/puma_fuzzy_ctc.yaml
+#   ros2 launch puma_fuzzy_ctc puma_fuzzy_ctc.launch.py
+# Names, types and ranges are the schema in puma_fuzzy_ctc/node_config.py; floats need a
+# decimal point. `puma-fuzzy-ctc run` adds its own overrides (mode, clock, scenario, bag).
+/**:
+  ros__parameters:
+    joints: [joint_1, joint_2, joint_3]
+
+plant:
+  ros__parameters:
+    clock: realtime            # realtime | lockstep
+    rate_hz: 1000.0
+    substeps: 4
+    parameter_set: armstrong1986
+    uncertainty_seed: -1       # -1: nominal constants; else a seeded draw within the ranges
+    initial_position: [0.0, 0.0, 0.0]
+    initial_velocity: [0.0, 0.0, 0.0]
+    command_timeout: 0.02      # s; older command -> hold against gravity G(q)
+    lockstep_timeout: 1.0      # s of wall time per step before the gravity hold
+    torque_limits: [97.6, 186.4, 89.4]   # N m; the drive clamps every applied torque
+    # hard stops, rad (Corke's PUMA-560 qlim in Armstrong's zero pose; docs/reliability.md)
+    position_lower_limits: [-2.792527, -0.785398, -2.356194]
+    position_upper_limits: [2.792527, 3.926991, 2.356194]
+    duration: 0.0              # simulated s; 0: run until stopped
+    autostart: true            # start when start_min_subscribers are matched
+    start_min_subscribers: 1   # the controller (the launcher asks for the recorder too)
+    diagnostics_rate_hz: 10.0
+    executor: events
+
+controller:
+  ros__parameters:
+    mode: lyapunov             # pd | flc | lyapunov
+    gains_file: ""             # tuner output; overrides gains.<mode>.* for its modes
+    torque_limits: [97.6, 186.4, 89.4]
+    model: armstrong1986
+    gains:
+      pd:
+        kp: [100.0, 100.0, 100.0]
+        kd: [20.0, 20.0, 20.0]
+        ku: [1.0, 1.0, 1.0]
+      flc:
+        kp: [5.0, 5.0, 5.0]
+        kd: [1.0, 1.0, 1.0]
+        ku: [20.0, 20.0, 20.0]
+      lyapunov:
+        kp: [5.0, 5.0, 5.0]
+        kd: [1.0, 1.0, 1.0]
+        ku: [20.0, 20.0, 20.0]
+    diagnostics_rate_hz: 1.0
+    state_timeout: 0.1         # s without a valid /joint_states -> stop commanding
+    max_state_age: 0.5         # s; a state stamped further from now is rejected
+    executor: events
+
+reference:
+  ros__parameters:
+    scenario: step             # a name in config/scenarios.yaml; "" -> kind + values below
+    scenario_file: ""
+    kind: step
+    start: [0.0, 0.0, 0.0]
+    target: [1.0, 1.0, 1.0]
+    t_step: 0.0
+    rate: [0.5, 0.5, 0.5]
+    t_start: 0.0
+    t_end: 2.0
+    executor: events
+
+recorder:
+  ros__parameters:
+    flush_period: 0.2

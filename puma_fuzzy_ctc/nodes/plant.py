@@ -1,0 +1,327 @@
+"""The ``plant`` node: the simulated PUMA-560, standing where the robot's driver stands.
+
+Publishes ``/joint_states`` (effort = the torque applied over the tick that ended at the
+state), applies ``/effort_controller/commands``, and reports its timing on
+``/plant/diagnostics``. Clocks (``clock`` parameter):
+
+* ``realtime``: a 1 kHz steady-clock timer; each tick applies the latest command (zero-order
+  hold) over one step and publishes the new state stamped with the tick's time.
+* ``lockstep``: publishes ``/clock``; advances one step only when the command computed for
+  its last state arrives (commands name that state's stamp in their layout label), or when
+  ``lockstep_timeout`` expires, which it counts.
+
+Safe reaction: without a command newer than ``command_timeout`` (or on a lockstep timeout)
+the plant applies its own gravity torque G(q), which holds the arm at its pose, as a real
+drive's hold would. It never applies zero torque. Every applied torque is clamped to the
+drive's ``torque_limits``; the joints stop hard at ``position_lower_limits`` /
+``position_upper_limits`` (position kept at the stop, velocity into the stop zeroed).
+"""
+
+import math
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.clock import Clock, ClockType
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from ..node_config import (COMMAND_TOPIC, PLANT_DIAGNOSTICS_TOPIC, STATE_TOPIC, PlantConfig,
+                           parse_stamp_tag)
+from ..params import load_parameter_set
+from ..simulate import Plant
+from ._common import (ConfiguredNode, Histogram, key_values, latest_qos, main_for,
+                      realtime_qos)
+
+__all__ = ['PlantNode', 'main']
+
+_NS = 1_000_000_000
+#: Steps a late realtime tick integrates at most (50 ms); beyond, the simulation lags.
+_MAX_CATCH_UP = 50
+_RING_MASK = 255
+
+
+class PlantNode(ConfiguredNode):
+    """ROS shell around `puma_fuzzy_ctc.simulate.Plant`."""
+
+    CONFIG = PlantConfig
+
+    def __init__(self):
+        super().__init__('plant')
+        c = self.config
+        pset = load_parameter_set(c.parameter_set)
+        p = pset.values if c.uncertainty_seed < 0 else pset.sample(c.uncertainty_seed)
+        Plant(p).step(Plant(p).gravity())  # compile/load the kernels before the first tick
+        self._plant = Plant(p, c.initial_position, c.initial_velocity, c.dt, c.substeps)
+        self._lockstep = c.clock == 'lockstep'
+        self._dt_ns = int(round(c.dt * _NS))
+        self._max_steps = int(round(c.duration / c.dt)) if c.duration > 0 else -1
+        self._timeout_ns = int(c.command_timeout * _NS)
+        self._lock_timeout_ns = int(c.lockstep_timeout * _NS)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._ros_clock = self.get_clock()
+        self._js = JointState(name=list(c.joints))
+        self._clock_msg = ClockMsg()
+        self._cmd = None          # latest valid command (3 floats)
+        self._cmd_tag = None      # stamp of the state it was computed from, ns
+        self._cmd_recv = 0        # arrival time (ROS clock), ns
+        self._last_stamp = None   # stamp of the last published state, ns
+        self._last_pub = 0        # wall time of the last publication (perf ns)
+        self._last_tick = 0
+        self.running = self.finished = self.diverged = False
+        self._t_start = self._t_end = None
+        self._t0 = 0
+        self._ring_stamp = [None] * (_RING_MASK + 1)
+        self._ring_pub = [0] * (_RING_MASK + 1)
+        self._lo, self._hi = c.position_lower_limits, c.position_upper_limits
+        self._tau_max = c.torque_limits
+        self._holding = False
+        self.n = {'cycles': 0, 'overruns': 0, 'fresh': 0, 'stale_cycles': 0, 'holds': 0,
+                  'lockstep_timeouts': 0, 'stale_commands': 0, 'bad_commands': 0,
+                  'late_steps': 0, 'clamped_steps': 0, 'limit_hits': 0, 'hold_onsets': 0,
+                  'hold_onset_age_ms': 0.0}
+        self.h = {'period': Histogram(10_000, 20_000), 'command_age': Histogram(10_000, 20_000),
+                  'rtt': Histogram(10_000, 20_000), 'probe_rtt': Histogram(10_000, 20_000),
+                  'lockstep_wait': Histogram(10_000, 100_000)}
+        self._pub = self.create_publisher(JointState, STATE_TOPIC, realtime_qos())
+        self._diag_pub = self.create_publisher(DiagnosticArray, PLANT_DIAGNOSTICS_TOPIC, 10)
+        self._clock_pub = (self.create_publisher(ClockMsg, '/clock', realtime_qos())
+                           if self._lockstep else None)
+        self._cmd_sub = self.create_subscription(Float64MultiArray, COMMAND_TOPIC,
+                                                 self._on_command, latest_qos())
+        if c.probe_topic:
+            self.create_subscription(Float64MultiArray, c.probe_topic, self._on_probe,
+                                     latest_qos())
+        self.create_service(Trigger, '~/start', self._on_start)
+        self.create_timer(1.0 / c.diagnostics_rate_hz, self._publish_diagnostics,
+                          clock=self._steady)
+        if self._lockstep:
+            self.create_timer(min(c.lockstep_timeout / 4, 0.05), self._watchdog,
+                              clock=self._steady)
+        else:
+            self.create_timer(c.dt, self._tick, clock=self._steady)
+        self.get_logger().info(
+            f'plant ready: clock={c.clock}, {c.rate_hz:g} Hz, parameter set '
+            f'{pset.name}{"" if c.uncertainty_seed < 0 else f" draw {c.uncertainty_seed}"}, '
+            f'starts {"when" if c.autostart else "on ~/start once"} {STATE_TOPIC} has '
+            f'{c.start_min_subscribers} subscriber(s)')
+        self._autostart = (self.create_timer(0.05, self._try_start, clock=self._steady)
+                           if c.autostart else None)
+
+    def _try_start(self):
+        if self.start()[0] or self.running:
+            self._autostart.cancel()
+
+    def start(self):
+        """Publish the initial state and start stepping; return (started, message)."""
+        if self.running:
+            return False, 'already running'
+        have, need = self._pub.get_subscription_count(), self.config.start_min_subscribers
+        if have < need:
+            return False, f'waiting: {STATE_TOPIC} has {have} of {need} matched subscriptions'
+        if self._lockstep and self._cmd_sub.get_publisher_count() < 1:
+            return False, f'waiting: no publisher of {COMMAND_TOPIC} matched'
+        self.running = True
+        self._t_start = time.perf_counter()
+        stamp = 0 if self._lockstep else self._ros_clock.now().nanoseconds
+        self._last_tick = self._t0 = stamp
+        self._publish_state(stamp, self._plant.gravity())
+        return True, 'started'
+
+    def apply_config(self, old, new):
+        self._timeout_ns = int(new.command_timeout * _NS)
+        self._lock_timeout_ns = int(new.lockstep_timeout * _NS)
+        self._tau_max = new.torque_limits
+
+    def _on_start(self, request, response):
+        response.success, response.message = self.start()
+        return response
+
+    def _tick(self):
+        if not self.running or self.finished:
+            return
+        now = self._ros_clock.now().nanoseconds
+        period = now - self._last_tick
+        self._last_tick = now
+        self.h['period'].add(period)
+        if period > self._dt_ns * 3 // 2:
+            self.n['overruns'] += 1
+        if self._cmd is not None and now - self._cmd_recv <= self._timeout_ns:
+            tau = self._cmd
+            self._holding = False
+            self.h['command_age'].add(now - self._cmd_recv)
+            self.n['fresh' if self._cmd_tag == self._last_stamp else 'stale_cycles'] += 1
+        else:
+            tau = self._plant.gravity()
+            self.n['holds'] += 1
+            if not self._holding and self._cmd is not None:
+                # the watchdog's reaction: how old the last command was when the hold began
+                self._holding = True
+                self.n['hold_onsets'] += 1
+                self.n['hold_onset_age_ms'] = (now - self._cmd_recv) * 1e-6
+        # The arm does not wait for a late tick: integrate every step that is due (the torque
+        # held over all of them, as a drive would), up to 50; stamp the state with its own
+        # time. The half step keeps the count stable against timer jitter.
+        due = (now - self._t0 + self._dt_ns // 2) // self._dt_ns - self._plant.steps
+        if due > 1:
+            self.n['late_steps'] += min(due, _MAX_CATCH_UP) - 1
+        for _ in range(min(due, _MAX_CATCH_UP) - 1):
+            if not self._step(tau, None):
+                return
+        if due >= 1:
+            self._step(tau, self._t0 + (self._plant.steps + 1) * self._dt_ns)
+
+    def _watchdog(self):
+        if (self.running and not self.finished and
+                time.perf_counter_ns() - self._last_pub > self._lock_timeout_ns):
+            self.n['lockstep_timeouts'] += 1
+            self.n['holds'] += 1
+            self._step(self._plant.gravity(), self._last_stamp + self._dt_ns)
+
+    def _step(self, tau, stamp):
+        """One step with ``tau`` (clamped to the drive's limits); publish the state stamped
+        ``stamp`` unless None."""
+        m = self._tau_max
+        t1, t2, t3 = tau
+        if not (-m[0] <= t1 <= m[0] and -m[1] <= t2 <= m[1] and -m[2] <= t3 <= m[2]):
+            tau = (min(max(t1, -m[0]), m[0]), min(max(t2, -m[1]), m[1]),
+                   min(max(t3, -m[2]), m[2]))
+            self.n['clamped_steps'] += 1
+        try:
+            self._plant.step(tau)
+        except FloatingPointError as exc:
+            self.diverged = self.finished = True
+            self._t_end = time.perf_counter()
+            self.get_logger().error(f'{exc}; the plant stops')
+            return False
+        self._hard_stops()
+        if self._plant.steps == self._max_steps and stamp is None:
+            stamp = self._t0 + self._plant.steps * self._dt_ns
+        if stamp is None:
+            return True
+        self.n['cycles'] += 1
+        if self._clock_pub is not None:
+            self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(stamp, _NS)
+            self._clock_pub.publish(self._clock_msg)
+        self._publish_state(stamp, tau)
+        if self._plant.steps == self._max_steps:
+            self.finished = True
+            self._t_end = time.perf_counter()
+            self.get_logger().info(f'duration reached at t = {self._plant.t:.3f} s; '
+                                   'the plant stops stepping')
+            return False
+        return True
+
+    def _hard_stops(self):
+        """Keep every joint within its limits: at a stop, the position stays at the stop and
+        a velocity into it is zeroed (an inelastic mechanical stop)."""
+        q, qd, lo, hi = self._plant.q, self._plant.qd, self._lo, self._hi
+        for j in range(3):
+            x = q[j]
+            if x < lo[j]:
+                q[j] = lo[j]
+                if qd[j] < 0.0:
+                    qd[j] = 0.0
+                self.n['limit_hits'] += 1
+            elif x > hi[j]:
+                q[j] = hi[j]
+                if qd[j] > 0.0:
+                    qd[j] = 0.0
+                self.n['limit_hits'] += 1
+
+    def _publish_state(self, stamp, tau):
+        m = self._js
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp, _NS)
+        m.position = self._plant.q.tolist()
+        m.velocity = self._plant.qd.tolist()
+        m.effort = tau
+        self._last_stamp = stamp
+        self._last_pub = time.perf_counter_ns()
+        if not self._lockstep:  # publication times of recent states, for the round trip
+            k = self.n['cycles'] & _RING_MASK
+            self._ring_stamp[k] = stamp
+            self._ring_pub[k] = self._ros_clock.now().nanoseconds
+        self._pub.publish(m)
+
+    def _parse(self, msg):
+        data = msg.data
+        if len(data) != 3 or not (math.isfinite(data[0]) and math.isfinite(data[1])
+                                  and math.isfinite(data[2])):
+            self.n['bad_commands'] += 1
+            self.get_logger().warning('ignoring a command that is not 3 finite numbers',
+                                      throttle_duration_sec=1.0)
+            return None, None
+        dims = msg.layout.dim
+        return (data[0], data[1], data[2]), (parse_stamp_tag(dims[0].label) if dims else None)
+
+    def _on_command(self, msg):
+        tau, tag = self._parse(msg)
+        if tau is None:
+            return
+        if self._lockstep:
+            if not self.running or self.finished:
+                return
+            if tag is not None and tag != self._last_stamp:
+                self.n['stale_commands'] += 1
+                return
+            self.h['lockstep_wait'].add(time.perf_counter_ns() - self._last_pub)
+            self._step(tau, self._last_stamp + self._dt_ns)
+            return
+        self._cmd, self._cmd_tag = tau, tag
+        self._cmd_recv = self._ros_clock.now().nanoseconds
+        self._round_trip('rtt', tag, self._cmd_recv)
+
+    def _round_trip(self, name, tag, now):
+        """Record the time from the publication of state ``tag`` to ``now``, if known."""
+        if tag is None:
+            return
+        for back in range(4):  # the reply is almost always to one of the last states
+            k = (self.n['cycles'] - back) & _RING_MASK
+            if self._ring_stamp[k] == tag:
+                self.h[name].add(now - self._ring_pub[k])
+                return
+
+    def _on_probe(self, msg):
+        dims = msg.layout.dim
+        tag = parse_stamp_tag(dims[0].label) if dims else None
+        if not self._lockstep:
+            self._round_trip('probe_rtt', tag, self._ros_clock.now().nanoseconds)
+
+    def figures(self):
+        """Timing figures since start (what /plant/diagnostics reports)."""
+        n = self.n
+        wall = 0.0
+        if self._t_start is not None:
+            wall = (self._t_end or time.perf_counter()) - self._t_start
+        out = {'clock': self.config.clock, 'sim_time_s': self._plant.t, 'wall_time_s': wall,
+               'running': self.running, 'finished': self.finished, 'diverged': self.diverged,
+               **n, 'fresh_share': n['fresh'] / n['cycles'] if n['cycles'] else 0.0}
+        for name, hist in self.h.items():
+            out.update(hist.summary(name))
+        return out
+
+    def _publish_diagnostics(self):
+        fig = self.figures()
+        level = DiagnosticStatus.OK
+        if (fig['holds'] or fig['diverged'] or fig['lockstep_timeouts'] or fig['limit_hits']
+                or fig['clamped_steps'] or fig['bad_commands']):
+            level = DiagnosticStatus.WARN
+        status = DiagnosticStatus(
+            level=level, name='plant: timing', hardware_id='puma560_sim',
+            message=(f"t={fig['sim_time_s']:.3f}s cycles={fig['cycles']} holds={fig['holds']} "
+                     f"overruns={fig['overruns']}"),
+            values=key_values(fig))
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self._ros_clock.now().to_msg()
+        self._diag_pub.publish(msg)
+
+
+def main(args=None):
+    """Console script ``plant``."""
+    return main_for(PlantNode, 'plant', args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
