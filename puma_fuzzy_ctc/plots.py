@@ -5,7 +5,7 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-__all__ = ['plot_tracking', 'plot_errors']
+__all__ = ['plot_tracking', 'plot_errors', 'plot_torques', 'plot_timing_histogram']
 
 _COLOURS = {'pd': 'tab:blue', 'flc': 'tab:orange', 'lyapunov': 'tab:green'}
 _LABELS = {'pd': 'PD-CTC', 'flc': 'FLCTC', 'lyapunov': 'Lyapunov FLCTC'}
@@ -49,6 +49,45 @@ def plot_errors(path, runs, title):
         ax.grid(alpha=0.3)
     axes[0].legend(loc='best', fontsize=8)
     axes[-1].set_xlabel('time [s]')
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_torques(path, runs, title, limits=None):
+    """Applied torque per joint (``run.tau``, shape (T, 3)), with the saturation limits."""
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for j, ax in enumerate(axes):
+        for name, run in runs.items():
+            ax.plot(run.t, run.tau[:, j], color=_COLOURS.get(name), lw=1.0, label=_label(name))
+        if limits is not None:
+            for sign in (-1, 1):
+                ax.axhline(sign * limits[j], color='r', lw=0.6, ls=':')
+        ax.set_ylabel(f'torque {j + 1} [N m]')
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc='best', fontsize=8)
+    axes[-1].set_xlabel('time [s]')
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_timing_histogram(path, series, title):
+    """Histograms of timing samples in ms: ``series`` maps a label to a 1-D array."""
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for name, values in series.items():
+        if values is None or len(values) == 0:
+            continue
+        ax.hist(values, bins=100, histtype='step', lw=1.2, label=name)
+    ax.set_yscale('log')
+    ax.set_xlabel('ms')
+    ax.set_ylabel('count')
+    ax.grid(alpha=0.3)
+    ax.legend(loc='best', fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
