@@ -81,7 +81,8 @@ def loop_timing(run):
     * ``round_trip``: recorder receive time of each command minus that of the state it was
       computed from (commands name their state's stamp in the layout label).
     * ``commands_matched``: share of states that got a command naming them.
-    * ``diagnostics``: the last values the plant published on its diagnostics topic.
+    * ``diagnostics``: the last values the plant published on its diagnostics topic, by
+      status name (``'plant: timing'`` holds command age, overruns, fresh-command share).
     """
     out = {'plant_period': _stats(np.diff(run.stamp) / 1e6),
            'receive_period': _stats(np.diff(run.log_time) / 1e6)}

@@ -55,7 +55,8 @@ def _metrics_table(analyses):
 
 def _timing_table(analyses):
     lines = ['| run | plant period p50/p99/max [ms] | round trip p50/p99 [ms] | '
-             'states with a command |', '|---|---|---|---|']
+             'states with a command | command age p50/p99 [ms] | overruns | fresh commands |',
+             '|---|---|---|---|---|---|---|']
     for a in analyses:
         if not a.timing:
             continue
@@ -63,8 +64,13 @@ def _timing_table(analyses):
         period = '-' if pp is None else f'{pp["p50"]:.3f} / {pp["p99"]:.3f} / {pp["max"]:.3f}'
         trip = '-' if rt is None else f'{rt["p50"]:.3f} / {rt["p99"]:.3f}'
         share = a.timing.get('commands_matched')
+        diag = a.timing.get('diagnostics', {}).get('plant: timing', {})
+        age = (f'{diag["command_age_p50_ms"]} / {diag["command_age_p99_ms"]}'
+               if 'command_age_p50_ms' in diag else '-')
+        fresh = diag.get('fresh_share', '-')
         lines.append(f'| {a.label} | {period} | {trip} | '
-                     f'{"-" if share is None else f"{100 * share:.2f} %"} |')
+                     f'{"-" if share is None else f"{100 * share:.2f} %"} | {age} | '
+                     f'{diag.get("overruns", "-")} | {fresh} |')
     return '\n'.join(lines)
 
 
