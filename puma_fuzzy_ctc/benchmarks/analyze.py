@@ -1,8 +1,8 @@
 """Speed and peak memory of `puma-fuzzy-ctc analyze` on a 60 s, 1 kHz bag.
 
 The bag is written with rosbags (MCAP storage) from a 60 s offline simulation:
-60 001 states, 60 001 commands and the reference, about 120 000 messages (the recorder's
-real runs add diagnostics and clock at lower rates). Each timed round runs the analysis in
+60 001 states, 60 001 commands, 60 001 ``/clock`` messages (as in a lockstep run), 10 Hz
+diagnostics and the reference, about 180 000 messages. Each timed round runs the analysis in
 a fresh interpreter, so its peak resident memory (``ru_maxrss``) is that of the analysis.
 """
 
@@ -57,6 +57,9 @@ def write_bag(path, duration=60.0):
         c_js = w.add_connection('/joint_states', 'sensor_msgs/msg/JointState', typestore=ts)
         c_cmd = w.add_connection('/effort_controller/commands',
                                  'std_msgs/msg/Float64MultiArray', typestore=ts)
+        c_clock = w.add_connection('/clock', 'rosgraph_msgs/msg/Clock', typestore=ts)
+        c_diag = w.add_connection('/plant/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray',
+                                  typestore=ts)
         c_ref = w.add_connection('/reference/trajectory', 'trajectory_msgs/msg/JointTrajectory',
                                  typestore=ts)
         pts = [m['trajectory_msgs/msg/JointTrajectoryPoint'](
@@ -81,6 +84,18 @@ def write_bag(path, duration=60.0):
                 data=res.tau[k])
             w.write(c_cmd, ns + 400_000,
                     bytes(ts.serialize_cdr(cmd, 'std_msgs/msg/Float64MultiArray')))
+            clock = m['rosgraph_msgs/msg/Clock'](clock=stamp(ns))
+            w.write(c_clock, ns, bytes(ts.serialize_cdr(clock, 'rosgraph_msgs/msg/Clock')))
+            if k % 100 == 0:
+                kv = m['diagnostic_msgs/msg/KeyValue']
+                status = m['diagnostic_msgs/msg/DiagnosticStatus'](
+                    level=0, name='plant: timing', message='', hardware_id='bench',
+                    values=[kv(key='cycles', value=str(k)), kv(key='overruns', value='0')])
+                diag = m['diagnostic_msgs/msg/DiagnosticArray'](
+                    header=m['std_msgs/msg/Header'](stamp=stamp(ns), frame_id=''),
+                    status=[status])
+                w.write(c_diag, ns, bytes(ts.serialize_cdr(
+                    diag, 'diagnostic_msgs/msg/DiagnosticArray')))
     return path
 
 

@@ -158,7 +158,7 @@ def run(args):
 
 
 def markdown(res):
-    """The benchmark's figures as Markdown (for docs/benchmarks_loop.md)."""
+    """The benchmark's figures as Markdown (for docs/benchmarks.md)."""
     m = res['machine']
     lines = [f"Machine: {m['nproc']} CPUs, {m['cpu']}, Python {m['python']}, load average "
              f"{m['loadavg_1min_at_start']} at start (shared machine: figures are noisy).",
