@@ -15,65 +15,55 @@ def _label(name):
     return _LABELS.get(name, name)
 
 
+def _per_joint(path, title, draw, ylabel):
+    """A figure of three stacked joint subplots; ``draw(ax, j)`` fills subplot ``j``."""
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for j, ax in enumerate(axes):
+        draw(ax, j)
+        ax.set_ylabel(ylabel.format(j + 1))
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc='best', fontsize=8)
+    axes[-1].set_xlabel('time [s]')
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_tracking(path, runs, title):
     """Each joint against its reference, one subplot per joint.
 
     ``runs`` maps a label (mode) to an object with ``t``, ``q`` (T, 3) and ``q_ref``.
     """
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     first = next(iter(runs.values()))
-    for j, ax in enumerate(axes):
+
+    def draw(ax, j):
         ax.plot(first.t, first.q_ref[:, j], 'k--', lw=1.2, label='reference')
         for name, run in runs.items():
             ax.plot(run.t, run.q[:, j], color=_COLOURS.get(name), lw=1.1, label=_label(name))
-        ax.set_ylabel(f'theta {j + 1} [rad]')
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc='best', fontsize=8)
-    axes[-1].set_xlabel('time [s]')
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _per_joint(path, title, draw, 'theta {} [rad]')
 
 
 def plot_errors(path, runs, title):
     """Tracking error ``q_ref - q`` per link, one subplot per joint."""
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    for j, ax in enumerate(axes):
+    def draw(ax, j):
         for name, run in runs.items():
             ax.plot(run.t, run.q_ref[:, j] - run.q[:, j], color=_COLOURS.get(name), lw=1.1,
                     label=_label(name))
         ax.axhline(0.0, color='k', lw=0.6)
-        ax.set_ylabel(f'error link {j + 1} [rad]')
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc='best', fontsize=8)
-    axes[-1].set_xlabel('time [s]')
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _per_joint(path, title, draw, 'error link {} [rad]')
 
 
 def plot_torques(path, runs, title, limits=None):
     """Applied torque per joint (``run.tau``, shape (T, 3)), with the saturation limits."""
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    for j, ax in enumerate(axes):
+    def draw(ax, j):
         for name, run in runs.items():
             ax.plot(run.t, run.tau[:, j], color=_COLOURS.get(name), lw=1.0, label=_label(name))
         if limits is not None:
             for sign in (-1, 1):
                 ax.axhline(sign * limits[j], color='r', lw=0.6, ls=':')
-        ax.set_ylabel(f'torque {j + 1} [N m]')
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc='best', fontsize=8)
-    axes[-1].set_xlabel('time [s]')
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _per_joint(path, title, draw, 'torque {} [N m]')
 
 
 def plot_timing_histogram(path, series, title):
