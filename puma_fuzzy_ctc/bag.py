@@ -585,17 +585,24 @@ def _js_layout(raw):
         pos += 4 + n
     arrays = []
     for _ in range(3):
-        pos = _align(pos, 4)
-        (n,) = u32(body, pos)
-        count_pos = pos
-        pos += 4
-        if n:
-            pos = _align(pos, 8)
-        if pos + 8 * n > len(body):
-            raise struct.error('array exceeds message')
-        arrays.append((n, pos + 4, count_pos + 4))
-        pos += 8 * n
+        n, data, count, pos = _f64_sequence(body, pos)
+        arrays.append((n, data, count))
     return names, arrays, pos + 4
+
+
+def _f64_sequence(body, pos):
+    """Locate a CDR float64 sequence at ``pos`` of ``body`` (the message after its 4-byte
+    encapsulation header): (length, data offset, length offset, position after it), the
+    offsets counted in the whole message."""
+    pos = _align(pos, 4)
+    (n,) = struct.unpack_from('<I', body, pos)
+    count_pos = pos
+    pos += 4
+    if n:
+        pos = _align(pos, 8)
+    if pos + 8 * n > len(body):
+        raise struct.error('array exceeds message')
+    return n, pos + 4, count_pos + 4, pos + 8 * n
 
 
 def _cmd_layout(raw):
@@ -614,14 +621,8 @@ def _cmd_layout(raw):
         pos += 4 + n
         pos = _align(pos, 4) + 8
     pos = _align(pos, 4) + 4          # data_offset
-    (n,) = u32(body, pos)
-    count_pos = pos
-    pos += 4
-    if n:
-        pos = _align(pos, 8)
-    if pos + 8 * n > len(body):
-        raise struct.error('array exceeds message')
-    return label, n, pos + 4, count_pos + 4
+    n, data, count, _ = _f64_sequence(body, pos)
+    return label, n, data, count
 
 
 def _stack(raws, length):
