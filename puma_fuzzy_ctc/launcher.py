@@ -423,7 +423,7 @@ class RunOutcome:
 def run_graph(bag, mode, scenario, duration, clock='realtime', *, domain_id=None,
               params_file=None, log_dir=None, extra_nodes=(), plant_parameters=None,
               controller_parameters=None, connect_timeout=60.0, record=True,
-              fifo_priority=0):
+              fifo_priority=0, monitor=None, monitor_period=10.0):
     """Run the graph on ``scenario`` for ``duration`` simulated seconds; return RunOutcome.
 
     Parameters
@@ -446,6 +446,9 @@ def run_graph(bag, mode, scenario, duration, clock='realtime', *, domain_id=None
     fifo_priority : int
         If > 0, run the plant, the controller and the extra nodes under SCHED_FIFO at this
         priority (benchmarks; needs root).
+    monitor : callable, optional
+        ``monitor(graph)`` is called every ``monitor_period`` wall seconds while the run
+        lasts (the soak benchmark samples memory and deadline misses with it).
     """
     bag = Path(bag)
     log_dir = Path(log_dir) if log_dir else bag.parent / f'{bag.name}.logs'
@@ -488,7 +491,20 @@ def run_graph(bag, mode, scenario, duration, clock='realtime', *, domain_id=None
         cpu0, busy0 = graph.cpu_seconds(), _busy_seconds()
         # realtime: duration of wall time plus slack for overruns; lockstep: generous
         budget = duration * (3.0 if not sim else 60.0) + 20.0
-        graph.wait_plant_finished(budget)
+        if monitor is None:
+            graph.wait_plant_finished(budget)
+        else:
+            end = time.monotonic() + budget
+            while True:
+                try:
+                    graph.wait_plant_finished(min(monitor_period,
+                                                  max(end - time.monotonic(), 0.0)))
+                    break
+                except LaunchError:
+                    graph.check_alive()  # a dead process raises its own error
+                    if time.monotonic() >= end:
+                        raise
+                monitor(graph)
         wall = time.monotonic() - t_run
         cpu1, busy1 = graph.cpu_seconds(), _busy_seconds()
         cpu = {n: (cpu1[n] - cpu0[n]) / wall for n in cpu1 if n in cpu0}

@@ -146,7 +146,11 @@ class ControllerNode(ConfiguredNode):
         if not (math.isfinite(p[i]) and math.isfinite(p[j]) and math.isfinite(p[k])
                 and math.isfinite(v[i]) and math.isfinite(v[j]) and math.isfinite(v[k])):
             return 'nonfinite'
-        now, good = self._clock.now().nanoseconds, self._good_stamp
+        # the ROS clock is the system clock unless sim time is active; time.time_ns() reads
+        # it in 0.1 us where Clock.now() takes about 6 us (it builds a Time object)
+        now = (self._clock.now().nanoseconds if self._clock.ros_time_is_active
+               else time.time_ns())
+        good = self._good_stamp
         # not after the last good state, unless the clock itself went back (a restarted
         # lockstep plant restarts /clock at 0): then the old stamp is far in the future
         if good is not None and stamp <= good and good - now <= self._max_age_ns:
