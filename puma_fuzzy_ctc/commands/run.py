@@ -62,7 +62,8 @@ def _run(args):
     import numpy as np
 
     from ..bag import read_run
-    from ..launcher import LaunchError, free_domain_id, remove_bag, run_graph
+    from ..launcher import (LaunchError, check_writable, free_domain_id, remove_bag,
+                            run_graph)
     from ..metrics import format_metrics_table, tracking_metrics
     from ..reference import load_scenario
 
@@ -71,7 +72,10 @@ def _run(args):
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise ValueError(f'--domain-id must be within 0..232; got {args.domain_id}')
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        check_writable(out)  # before any process starts or anything is printed
+    except LaunchError as exc:
+        raise ValueError(str(exc)) from None
     bag = out / (args.name or bag_name(scenario.name, args.mode, args.clock))
     if bag.exists():
         if args.force:
