@@ -148,6 +148,13 @@ class PlantNode(ConfiguredNode):
         self.h['period'].add(period)
         if period > self._dt_ns * 3 // 2:
             self.n['overruns'] += 1
+        # The arm does not wait for a late tick: integrate every step that is due (the torque
+        # held over all of them, as a drive would), up to 50; stamp the state with its own
+        # time. The half step keeps the count stable against timer jitter. An early tick
+        # (nothing due) applies nothing and counts as no cycle.
+        due = (now - self._t0 + self._dt_ns // 2) // self._dt_ns - self._plant.steps
+        if due < 1:
+            return
         if self._cmd is not None and now - self._cmd_recv <= self._timeout_ns:
             tau = self._cmd
             self._holding = False
@@ -161,17 +168,12 @@ class PlantNode(ConfiguredNode):
                 self._holding = True
                 self.n['hold_onsets'] += 1
                 self.n['hold_onset_age_ms'] = (now - self._cmd_recv) * 1e-6
-        # The arm does not wait for a late tick: integrate every step that is due (the torque
-        # held over all of them, as a drive would), up to 50; stamp the state with its own
-        # time. The half step keeps the count stable against timer jitter.
-        due = (now - self._t0 + self._dt_ns // 2) // self._dt_ns - self._plant.steps
         if due > 1:
             self.n['late_steps'] += min(due, _MAX_CATCH_UP) - 1
         for _ in range(min(due, _MAX_CATCH_UP) - 1):
             if not self._step(tau, None):
                 return
-        if due >= 1:
-            self._step(tau, self._t0 + (self._plant.steps + 1) * self._dt_ns)
+        self._step(tau, self._t0 + (self._plant.steps + 1) * self._dt_ns)
 
     def _watchdog(self):
         if (self.running and not self.finished and
