@@ -289,3 +289,19 @@ def test_benchmark_reports_the_60_s_target():
     target = res['targets']['tune wall-clock']
     assert target['target'] == 60.0 and target['met'] == (target['value'] <= 60.0)
     assert res['machine']['nproc'] >= 1 and res['machine']['python']
+
+
+def test_cli_warns_when_tuned_gains_are_worse_than_the_defaults(tmp_path):
+    # A tiny budget from a random population can end above the hand-set defaults (seed 1:
+    # 0.81 against 0.45, measured); the user must be told rather than handed worse gains.
+    import subprocess
+    import sys
+    out = tmp_path / 'g.yaml'
+    res = subprocess.run([sys.executable, '-m', 'puma_fuzzy_ctc.cli', 'tune', '--mode',
+                          'lyapunov', '--population', '9', '--generations', '3', '--seed', '1',
+                          '--no-progress', '--out', str(out)],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    data = yaml.safe_load(out.read_text())
+    assert data['cost'] > data['default_gains_cost']
+    assert 'warning: the tuned gains cost more than the hand-set defaults' in res.stderr

@@ -122,4 +122,10 @@ def _run(args):
           f'{result.wall_time:.1f} s')
     print(f'kp {np.round(g.kp, 4).tolist()} kd {np.round(g.kd, 4).tolist()} '
           f'ku {np.round(g.ku, 4).tolist()} -> {args.out}')
+    if result.cost > default_cost:
+        # the search starts from a random population, not from the defaults: a small budget
+        # can end above them, and a user must not load such gains unknowingly
+        print(f'warning: the tuned gains cost more than the hand-set defaults '
+              f'({result.cost:.6g} > {default_cost:.6g}); raise --population or '
+              f'--generations, or keep the defaults', file=sys.stderr)
     return 0
