@@ -81,6 +81,8 @@ def _realtime(tmp, duration, executor, domain_id, fifo=0):
         'command_age_p99': _f(plant, 'command_age_p99_ms'),
         'controller_compute_p50': _f(ctrl, 'compute_p50_us'),
         'controller_compute_p99': _f(ctrl, 'compute_p99_us'),
+        'controller_compute_cpu_p50': _f(ctrl, 'compute_cpu_p50_us'),
+        'controller_compute_cpu_p99': _f(ctrl, 'compute_cpu_p99_us'),
         'controller_callback_p99': _f(ctrl, 'callback_p99_us'),
         'rtt_controller_p50': rtt50,
         'rtt_controller_p99': _f(plant, 'rtt_p99_ms'),

@@ -79,7 +79,10 @@ class ControllerNode(ConfiguredNode):
                   'rejected_nonfinite': 0, 'rejected_stamp_order': 0, 'rejected_stamp_age': 0,
                   'resent_commands': 0, 'rejected_trajectories': 0, 'stale_events': 0,
                   'recoveries': 0}
-        self.h = {'compute': Histogram(1_000, 5000), 'callback': Histogram(1_000, 5000)}
+        # compute: wall time (includes preemption); compute_cpu: this thread's CPU time, the
+        # work itself (docs/benchmarks.md compares the two)
+        self.h = {'compute': Histogram(1_000, 5000), 'compute_cpu': Histogram(1_000, 5000),
+                  'callback': Histogram(1_000, 5000)}
         self._pub = self.create_publisher(Float64MultiArray, COMMAND_TOPIC, realtime_qos())
         self._diag_pub = self.create_publisher(DiagnosticArray,
                                                CONTROLLER_DIAGNOSTICS_TOPIC, 10)
@@ -188,6 +191,7 @@ class ControllerNode(ConfiguredNode):
 
     def _on_state(self, msg):
         t0 = time.perf_counter_ns()
+        c0 = time.thread_time_ns()
         if msg.name != self._names:
             self._match(msg.name)
         stamp = stamp_ns(msg.header.stamp)
@@ -211,12 +215,14 @@ class ControllerNode(ConfiguredNode):
         r, rd, rdd = self._ref.at((stamp - self._start_ns) * 1e-9)
         tau = self._ctrl.compute((p[i], p[j], p[k]), (v[i], v[j], v[k]), r, rd, rdd)
         t1 = time.perf_counter_ns()
+        c1 = time.thread_time_ns()
         self._cmd.data = tau
         self._dim.label = stamp_tag(stamp)
         self._pub.publish(self._cmd)
         self._have_cmd = True
         self.n['cycles'] += 1
         self.h['compute'].add(t1 - t0)
+        self.h['compute_cpu'].add(c1 - c0)
         self.h['callback'].add(time.perf_counter_ns() - t0)
 
     def figures(self):
