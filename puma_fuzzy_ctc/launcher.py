@@ -27,6 +27,7 @@ from .node_config import (COMMAND_TOPIC, CONTROLLER_DIAGNOSTICS_TOPIC,
 from .resources import config_path
 
 __all__ = ['LaunchError', 'NodeSpec', 'Graph', 'executable_command', 'free_domain_id',
+           'stop_process',
            'ros_environment', 'check_writable', 'NODE_ORDER', 'STOP_ORDER']
 
 #: Start order: the recorder first so it sees everything; the plant last.
@@ -222,18 +223,7 @@ class Graph:
             proc = self.procs[name]
             if name == 'recorder' and len(order) > 1:
                 time.sleep(drain)  # the recorder takes what is still in its queues
-            for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, term_wait),
-                              (signal.SIGKILL, term_wait)):
-                if proc.poll() is not None:
-                    break
-                try:
-                    os.killpg(proc.pid, sig)
-                except ProcessLookupError:
-                    break
-                try:
-                    proc.wait(timeout=wait)
-                except subprocess.TimeoutExpired:
-                    continue
+            stop_process(proc, grace, term_wait)
         self._stop_monitor()
         return {name: proc.returncode for name, proc in self.procs.items()}
 
@@ -378,6 +368,27 @@ class Graph:
         self.spin(0.3)  # last commands and diagnostics reach the recorder
 
 
+def stop_process(proc, grace=3.0, term_wait=3.0):
+    """Stop ``proc``'s process group: SIGINT, then SIGTERM, then SIGKILL, bounded waits.
+
+    ``proc`` must have been started in its own session (``start_new_session=True``).
+    Returns its exit code (None only if even SIGKILL did not end it within ``term_wait``).
+    """
+    for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, term_wait),
+                      (signal.SIGKILL, term_wait)):
+        if proc.poll() is not None:
+            break
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        try:
+            proc.wait(timeout=wait)
+        except subprocess.TimeoutExpired:
+            continue
+    return proc.poll()
+
+
 def check_writable(directory):
     """Raise LaunchError unless a file can be created in ``directory`` (created if missing).
 
@@ -475,7 +486,6 @@ def run_graph(bag, mode, scenario, duration, clock='realtime', *, domain_id=None
     specs[-1:-1] = list(extra_nodes)  # before the plant
     graph = Graph(specs, free_domain_id() if domain_id is None else domain_id, log_dir,
                   params_file)
-    t_start = time.monotonic()
     try:
         graph.start()
         graph.wait_connected(connect_timeout)

@@ -22,7 +22,7 @@ import yaml
 
 from puma_fuzzy_ctc import dynamics as dyn
 from puma_fuzzy_ctc.control import TORQUE_LIMITS
-from puma_fuzzy_ctc.launcher import Graph, executable_command, ros_environment
+from puma_fuzzy_ctc.launcher import Graph, executable_command, ros_environment, stop_process
 from puma_fuzzy_ctc.node_config import POSITION_LIMITS, parse_stamp_tag
 from puma_fuzzy_ctc.params import as_param_array
 from puma_fuzzy_ctc.resources import config_path
@@ -38,17 +38,7 @@ def domain_id():
 
 
 def _stop(proc):
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        if proc.poll() is not None:
-            return
-        try:
-            os.killpg(proc.pid, sig)
-            proc.wait(timeout=3)
-            return
-        except ProcessLookupError:
-            return
-        except subprocess.TimeoutExpired:
-            continue
+    stop_process(proc, grace=3.0, term_wait=3.0)
 
 
 @pytest.fixture

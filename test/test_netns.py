@@ -15,7 +15,6 @@ iproute2 (skipped with the reason otherwise); the namespaces are deleted in a fi
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import threading
@@ -25,7 +24,7 @@ import numpy as np
 import pytest
 import yaml
 
-from puma_fuzzy_ctc.launcher import executable_command, ros_environment
+from puma_fuzzy_ctc.launcher import executable_command, ros_environment, stop_process
 from puma_fuzzy_ctc.resources import config_path
 
 DOMAIN = 139
@@ -110,17 +109,7 @@ def _node_cmd(name, tmp_path, parameters):
 
 
 def _stop(proc):
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        if proc.poll() is not None:
-            return
-        try:
-            os.killpg(proc.pid, sig)
-            proc.wait(timeout=3)
-            return
-        except ProcessLookupError:
-            return
-        except subprocess.TimeoutExpired:
-            continue
+    stop_process(proc, grace=3.0, term_wait=3.0)
 
 
 class _Lines:

@@ -18,7 +18,7 @@ from numpy.testing import assert_allclose
 from puma_fuzzy_ctc.bag import read_run
 from puma_fuzzy_ctc.control import MODES
 from puma_fuzzy_ctc.launcher import (Graph, NodeSpec, executable_command, ros_environment,
-                                     run_graph)
+                                     run_graph, stop_process)
 from puma_fuzzy_ctc.metrics import tracking_metrics
 from puma_fuzzy_ctc.reference import load_scenario
 from puma_fuzzy_ctc.simulate import simulate
@@ -41,16 +41,7 @@ def procs():
         if isinstance(item, Graph):
             item.stop(grace=5.0, term_wait=2.0)
             continue
-        if item.poll() is None:
-            for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-                try:
-                    os.killpg(item.pid, sig)
-                    item.wait(timeout=3)
-                    break
-                except ProcessLookupError:
-                    break
-                except subprocess.TimeoutExpired:
-                    continue
+        stop_process(item, grace=3.0, term_wait=3.0)
     for item in started:
         proc_list = item.procs.values() if isinstance(item, Graph) else [item]
         assert all(p.poll() is not None for p in proc_list), 'a process was left running'
