@@ -47,6 +47,8 @@ class ComparisonConfig:
         if self.monte_carlo < 0 or self.monte_carlo > 100000:
             raise ValueError(f'--monte-carlo must be between 0 and 100000; got '
                              f'{self.monte_carlo}')
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ValueError(f'--substeps must be a positive integer; got {self.substeps}')
         if self.duration < 0:
             raise ValueError(f'--duration must be > 0; got {self.duration}')
         return self

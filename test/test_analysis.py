@@ -152,6 +152,7 @@ def test_cli_side_by_side_with_exports_and_plots(step_bag, tmp_path):
     (['BAG', '--resimulate', 'pid'], "unknown mode 'pid'"),
     (['BAG', '--joints', 'a', 'b', 'c'], 'not found'),
     (['BAG', '--gains', 'x.yaml'], '--gains goes with --resimulate'),
+    (['BAG', '--csv', '/nonexistent/dir/a.csv'], "directory '/nonexistent/dir' does not exist"),
 ])
 def test_cli_errors_are_one_line(step_bag, args, needle):
     path, _, _ = step_bag

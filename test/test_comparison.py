@@ -49,6 +49,7 @@ def test_json_has_no_nan_and_names_every_metric(step_result):
     ({'modes': ('pid',)}, r"unknown mode 'pid'"),
     ({'monte_carlo': -1}, r'--monte-carlo must be between 0 and 100000'),
     ({'modes': ()}, r'at least one mode'),
+    ({'substeps': 0}, r'--substeps must be a positive integer'),
 ])
 def test_bad_configs(kwargs, match):
     with pytest.raises(ValueError, match=match):

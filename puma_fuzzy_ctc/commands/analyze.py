@@ -107,6 +107,11 @@ def _run(args):
         mode_code(args.resimulate)
     if args.gains and not args.resimulate:
         raise ValueError('--gains goes with --resimulate MODE')
+    for flag, target in (('--json', args.json), ('--csv', args.csv)):
+        parent = Path(target).parent if target else None
+        if parent is not None and not parent.is_dir():
+            raise ValueError(f'{flag} {target}: directory {str(parent)!r} does not exist; '
+                             f'create it or choose another path')
     gains = load_gains(args.gains, args.resimulate) if args.gains else None
     analyses, pairs = [], []
     for path, label in zip(args.bags, _labels(args.bags)):
