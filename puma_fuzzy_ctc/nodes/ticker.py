@@ -6,7 +6,9 @@ per tick (docs/benchmarks.md: about twice a plain sleep loop's CPU). This thread
 until the next deadline on the monotonic clock (``time.sleep`` is ``clock_nanosleep``
 there), calls the tick, and computes the following deadline from the previous one, not from
 the wake-up, so jitter does not accumulate; a tick that overran its period is followed at
-once by the next one (the callback integrates what is due).
+once by the next one (the callback integrates what is due). `align` puts the deadlines on a
+given grid (the plant's: its steps end at start + k periods), so a tick runs just after the
+end of its step rather than at an arbitrary phase of it.
 
 `adopt_policy`, called from another thread (the executor's, after the node applied its
 realtime options to it), gives the loop that thread's scheduling policy, priority and CPU
@@ -41,6 +43,7 @@ class DeadlineLoop:
         self.period_ns = int(period_ns)
         self._tick = tick
         self._stop = threading.Event()
+        self._origin = time.monotonic_ns()  # deadlines: origin + k * period
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
 
     def start(self):
@@ -52,6 +55,15 @@ class DeadlineLoop:
         self._stop.set()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
+
+    def align(self, origin_ns):
+        """
+        Put the deadlines on ``origin_ns + k * period`` (monotonic ns) from the next tick on.
+
+        Safe from another thread: the loop reads the origin before each sleep, so the tick
+        already waiting runs on the old grid and every later one on the new.
+        """
+        self._origin = int(origin_ns)
 
     def adopt_policy(self):
         """Give the loop the calling thread's policy and affinity; return whether it took."""
@@ -67,13 +79,16 @@ class DeadlineLoop:
 
     def _run(self):
         period = self.period_ns
-        deadline = time.monotonic_ns() + period
+        origin = None
         while not self._stop.is_set():
             now = time.monotonic_ns()
+            if self._origin != origin:  # (re)aligned: the first grid point after now
+                origin = self._origin
+                deadline = origin + ((now - origin) // period + 1) * period
             if deadline > now:
                 time.sleep((deadline - now) * 1e-9)
             self._tick()
             deadline += period
             now = time.monotonic_ns()
-            if now - deadline > 50 * period:  # far behind (a stall): resynchronise
-                deadline = now
+            if now - deadline > 50 * period:  # far behind (a stall): the grid point just past
+                deadline = origin + (now - origin) // period * period
