@@ -3,13 +3,15 @@ QoS profiles of the nodes' publishers and subscriptions.
 
 Our publishers are reliable (ros2_control's joint_state_broadcaster and the ros2 tools
 offer reliable writers too); the control loop's subscriptions keep only the newest sample
-and follow their publishers' reliability (`AdaptiveSubscription`).
+and follow their publishers' reliability (`AdaptiveSubscription`), delivered by the
+executor or taken by the caller (the plant's tick takes its command itself).
 """
 
+from rclpy.exceptions import InvalidHandle
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = ['trajectory_qos', 'realtime_qos', 'latest_qos', 'latched_qos',
-           'AdaptiveSubscription']
+           'AdaptiveSubscription', 'PolledSubscription']
 
 
 def trajectory_qos():
@@ -51,6 +53,40 @@ def latest_qos(reliability=ReliabilityPolicy.RELIABLE):
                       durability=DurabilityPolicy.VOLATILE)
 
 
+class PolledSubscription:
+    """
+    A subscription no executor sees: its owner takes the newest message when it wants one.
+
+    rclpy has no public way to subscribe without handing the messages to an executor; this
+    builds rclpy's own subscription handle on the node (the node's DDS reader, so the graph
+    lists it under the node's name) and keeps it out of the node's list of subscriptions,
+    which is what every executor waits on.
+    """
+
+    def __init__(self, node, msg_type, topic, qos):
+        from rclpy.impl.implementation_singleton import rclpy_implementation
+        from rclpy.type_support import check_is_valid_msg_type
+        check_is_valid_msg_type(msg_type)  # imports the type support the handle needs
+        self.msg_type = msg_type
+        with node.handle:
+            self.handle = rclpy_implementation.Subscription(
+                node.handle, msg_type, topic, qos.get_c_qos_profile())
+
+    def take(self):
+        """Return the newest ``(message, info)`` (info: rmw's timestamps) or None."""
+        try:
+            with self.handle:
+                return self.handle.take_message(self.msg_type, False)
+        except InvalidHandle:  # destroyed meanwhile (re-created by a poll)
+            return None
+
+    def get_publisher_count(self):
+        return self.handle.get_publisher_count()
+
+    def destroy(self):
+        self.handle.destroy_when_not_in_use()
+
+
 class AdaptiveSubscription:
     """
     A keep-last-1 loop subscription whose reliability follows the publishers' offers.
@@ -68,7 +104,10 @@ class AdaptiveSubscription:
     msg_type : type
     topic : str
         Relative or absolute topic name (resolved in the node's namespace).
-    callback : callable
+    callback : callable or None
+        Called by the node's executor with each message; None: no executor sees the
+        subscription, and `take` returns the newest message (the plant's tick thread
+        takes its command this way, as ros2_control's update reads its command buffer).
     period : float
         Seconds between two looks at the publishers' QoS.
 
@@ -79,11 +118,26 @@ class AdaptiveSubscription:
         self._node, self._type, self._callback = node, msg_type, callback
         self.topic = node.resolve_topic_name(topic)
         self.reliability = ReliabilityPolicy.RELIABLE
-        self.subscription = node.create_subscription(msg_type, self.topic, callback,
-                                                     latest_qos(self.reliability))
+        self.subscription = self._create(self.reliability)
         self.poll()
         self._timer = node.create_timer(period, self.poll,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _create(self, reliability):
+        if self._callback is None:
+            return PolledSubscription(self._node, self._type, self.topic, latest_qos(reliability))
+        return self._node.create_subscription(self._type, self.topic, self._callback,
+                                              latest_qos(reliability))
+
+    def _destroy(self, subscription):
+        if self._callback is None:
+            subscription.destroy()
+        else:
+            self._node.destroy_subscription(subscription)
+
+    def take(self):
+        """Return the newest ``(message, info)`` not yet taken, or None (``callback`` None)."""
+        return self.subscription.take()
 
     def offered(self):
         """Return the reliability the current publishers call for (RELIABLE if none)."""
@@ -97,10 +151,10 @@ class AdaptiveSubscription:
         want = self.offered()
         if want == self.reliability:
             return
-        self._node.destroy_subscription(self.subscription)
+        old = self.subscription
         self.reliability = want
-        self.subscription = self._node.create_subscription(
-            self._type, self.topic, self._callback, latest_qos(want))
+        self.subscription = self._create(want)  # a taker sees the old one or the new one
+        self._destroy(old)
         self._node.get_logger().info(f'{self.topic}: subscribed {want.name.lower()}, as its '
                                      'publishers offer')
 
@@ -111,4 +165,4 @@ class AdaptiveSubscription:
     def destroy(self):
         """Destroy the subscription and its poll timer."""
         self._node.destroy_timer(self._timer)
-        self._node.destroy_subscription(self.subscription)
+        self._destroy(self.subscription)
