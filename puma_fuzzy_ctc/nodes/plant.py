@@ -13,11 +13,14 @@ build a fresh arm from the parameters. With ``autostart`` it configures at start
 activates as soon as the condition holds. Clocks (``clock`` parameter):
 
 * ``realtime``: a 1 kHz loop on its own thread, sleeping to absolute deadlines on the
-  monotonic clock (`puma_fuzzy_ctc.nodes.ticker`); each tick applies the latest command
-  (zero-order hold) over the step that is due and publishes the new state stamped with the
-  step's time on the 1 ms grid. A late tick integrates every step that is due with that
-  command and publishes each of their states (the record has every step; none of them
-  counts as fresh).
+  monotonic clock (`puma_fuzzy_ctc.nodes.ticker`), put on the plant's grid at activation
+  (a deadline is the end of a step); each tick takes the newest command from its
+  subscription itself (no executor between the command and the tick, as ros2_control's
+  update reads its command buffer), applies the latest command (zero-order hold) over the
+  step that is due and publishes the new state stamped with the step's time
+  on the 1 ms grid. A late tick (more than half a step after its deadline) integrates
+  every step that is due with that command and publishes each of their states (the record
+  has every step; none of them counts as fresh).
 * ``lockstep``: publishes ``/clock``; advances one step only when the command computed for
   its last state arrives (commands name that state's stamp in their layout label), or when
   ``lockstep_timeout`` expires, which it counts.
@@ -79,7 +82,7 @@ class PlantNode(ManagedNode):
         self.n = {'cycles': 0, 'overruns': 0, 'fresh': 0, 'stale_cycles': 0, 'holds': 0,
                   'lockstep_timeouts': 0, 'stale_commands': 0, 'bad_commands': 0,
                   'late_steps': 0, 'hold_onsets': 0, 'hold_onset_age_ms': 0.0,
-                  'inactive_commands': 0}
+                  'inactive_commands': 0, 'fresh_by_deadline': 0}
         self._warn_bad_command = Throttle(1.0)
         self.h = {'period': Histogram(10_000, 20_000), 'command_age': Histogram(10_000, 20_000),
                   'rtt': Histogram(10_000, 20_000), 'probe_rtt': Histogram(10_000, 20_000),
@@ -116,12 +119,15 @@ class PlantNode(ManagedNode):
         self._js = JointState(name=list(c.joints))
         self._clock_msg = ClockMsg()
         # latest valid command: (3 floats, stamp of the state it was computed from (ns),
-        # arrival time (ROS clock, ns)), one tuple: the tick thread reads it whole
+        # arrival time (ns: the ROS clock in lockstep, the time DDS received it in realtime)),
+        # one tuple: the tick thread reads it whole
         self._cmd = None
+        self._accept_after = 0    # realtime: commands received before activation are old
         self._last_stamp = None   # stamp of the last published state, ns
         self._last_pub = 0        # wall time of the last publication (perf ns)
         self._last_tick = 0
-        self._t0 = 0
+        self._t0 = 0              # ROS time of step 0, ns: the stamps
+        self._t0_mono = 0         # monotonic time of step 0, ns: the deadlines
         self._ring_stamp = [None] * (_RING_MASK + 1)
         self._ring_pub = [0] * (_RING_MASK + 1)
         self._holding = False
@@ -132,9 +138,10 @@ class PlantNode(ManagedNode):
             self._clock_pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, realtime_qos())
             self._entities.append((pub, self._clock_pub))
         self._command_topic = command_topic(c.effort_controller)
-        # reliable or best effort, as the command publishers offer
+        # reliable or best effort, as the command publishers offer; in realtime the tick
+        # takes the newest command itself (no executor callback)
         self._cmd_sub = AdaptiveSubscription(self, Float64MultiArray, self._command_topic,
-                                             self._on_command)
+                                             self._on_command if self._lockstep else None)
         self._entities.append((lambda s: s.destroy(), self._cmd_sub))
         if c.probe_topic:
             self._entities.append((sub, self.create_subscription(
@@ -204,16 +211,26 @@ class PlantNode(ManagedNode):
             self.started = True
             self._t_start = time.perf_counter()
             stamp = 0 if self._lockstep else self._now()
-            self._last_tick = self._t0 = stamp
+            self._t0 = stamp
+            self._accept_after = time.time_ns()
+            self._align(0)
             self._publish_state(stamp, self._plant.gravity())
         elif self._lockstep:
             self._last_pub = time.perf_counter_ns()  # the watchdog steps it if need be
         else:
-            now = self._now()
-            self._t0 = now - self._plant.steps * self._dt_ns
-            self._last_tick = now
+            self._t0 = self._now() - self._plant.steps * self._dt_ns
+            self._align(self._plant.steps)
             self._cmd = None  # no command from before the pause: the safe reaction
+            self._accept_after = time.time_ns()
         return None
+
+    def _align(self, steps):
+        """Start the grid now, at step ``steps``: the tick's deadlines end the next steps."""
+        mono = time.monotonic_ns()
+        self._t0_mono = mono - steps * self._dt_ns
+        self._last_tick = mono
+        if self._loop is not None:
+            self._loop.align(self._t0_mono)
 
     def deactivate(self):
         """Stop stepping and publishing; the arm's state is kept for a later activate."""
@@ -241,28 +258,37 @@ class PlantNode(ManagedNode):
     def _tick(self):
         if not self.running:  # rclpy has no lifecycle timer: gated here
             return
-        now = self._now()
-        period = now - self._last_tick
-        self._last_tick = now
+        mono = time.monotonic_ns()
+        self._take_command()
+        now = time.time_ns()  # the clock of the commands' arrival times
+        period = mono - self._last_tick
+        self._last_tick = mono
         self.h['period'].add(period)
-        # The arm does not wait for a late tick: integrate every step that is due (the torque
+        # The ticks' deadlines are the ends of the steps (the loop is aligned at activation);
+        # the arm does not wait for a late tick: integrate every step that is due (the torque
         # held over all of them, as a drive would), up to 50, and publish each one's state
-        # stamped with its own time, so the record has every step. The half step keeps the
-        # count stable against timer jitter. An early tick (nothing due) applies nothing.
-        due = (now - self._t0 + self._dt_ns // 2) // self._dt_ns - self._plant.steps
-        if due < 1:
+        # stamped with its own time, so the record has every step. A tick before its
+        # deadline (the one already waiting when the grid was set) has nothing due.
+        deadline = self._t0_mono + (self._plant.steps + 1) * self._dt_ns
+        if mono < deadline:
             return
+        due = (mono - deadline) // self._dt_ns + 1
         steps = min(due, _MAX_CATCH_UP)
-        if due > 1:  # a late tick: none of its steps is fresh
+        late = mono - deadline > self._dt_ns // 2
+        if late:  # more than half a step after its deadline: none of its steps is fresh
             self.n['overruns'] += 1
-            self.n['late_steps'] += steps - 1
-        cmd = self._cmd           # (tau, tag, arrival): one reference, set by _on_command
+            self.n['late_steps'] += steps
+        cmd = self._cmd  # (tau, tag, arrival)
         if cmd is not None and now - cmd[2] <= self._timeout_ns:
             tau = cmd[0]
             self._holding = False
             self.h['command_age'].add(now - cmd[2])
-            if due == 1 and cmd[1] == self._last_stamp:
+            if not late and cmd[1] == self._last_stamp:
                 self.n['fresh'] += 1
+                if cmd[2] <= self._t0 + (self._plant.steps + 1) * self._dt_ns:
+                    # and it had arrived when the step ended (its stamp, the same clock)
+                    self.n['fresh_by_deadline'] += 1
+                self.n['stale_cycles'] += steps - 1
             else:
                 self.n['stale_cycles'] += steps
         else:
@@ -329,7 +355,7 @@ class PlantNode(ManagedNode):
         else:  # publication times of recent states, for the round trip
             k = self.n['cycles'] & _RING_MASK
             self._ring_stamp[k] = stamp
-            self._ring_pub[k] = self._now()
+            self._ring_pub[k] = time.time_ns()  # the clock of DDS's receive times
         self._pub.publish(m)
 
     def _parse(self, msg):
@@ -345,24 +371,35 @@ class PlantNode(ManagedNode):
         return (data[0], data[1], data[2]), (parse_stamp_tag(dims[0].label) if dims else None)
 
     def _on_command(self, msg):
+        """Lockstep: step once the command for the last state comes (the executor's callback)."""
         if not self.active:  # rclpy has no lifecycle subscription: gated here
+            self.n['inactive_commands'] += 1
+            return
+        tau, tag = self._parse(msg)
+        if tau is None or not self.running:
+            return
+        if tag is not None and tag != self._last_stamp:
+            self.n['stale_commands'] += 1
+            return
+        self.h['lockstep_wait'].add(time.perf_counter_ns() - self._last_pub)
+        self._step(tau, self._last_stamp + self._dt_ns)
+
+    def _take_command(self):
+        """Realtime: take the newest command, if one came since the last tick."""
+        taken = self._cmd_sub.take()
+        if taken is None:
+            return
+        msg, info = taken
+        # when DDS received it (system clock), not when this tick took it
+        received = info['received_timestamp'] or time.time_ns()
+        if received < self._accept_after:  # sent to an inactive plant: never applied
             self.n['inactive_commands'] += 1
             return
         tau, tag = self._parse(msg)
         if tau is None:
             return
-        if self._lockstep:
-            if not self.running:
-                return
-            if tag is not None and tag != self._last_stamp:
-                self.n['stale_commands'] += 1
-                return
-            self.h['lockstep_wait'].add(time.perf_counter_ns() - self._last_pub)
-            self._step(tau, self._last_stamp + self._dt_ns)
-            return
-        now = self._now()
-        self._cmd = (tau, tag, now)
-        self._round_trip('rtt', tag, now)
+        self._cmd = (tau, tag, received)
+        self._round_trip('rtt', tag, received)
 
     def _round_trip(self, name, tag, now):
         """Record the time from the publication of state ``tag`` to ``now``, if known."""
@@ -393,6 +430,8 @@ class PlantNode(ManagedNode):
                'steps': plant.steps if plant else 0,
                'running': self.running, 'finished': self.finished, 'diverged': self.diverged,
                **n, 'fresh_share': n['fresh'] / plant.steps if plant and plant.steps else 0.0,
+               'fresh_by_deadline_share': (n['fresh_by_deadline'] / plant.steps
+                                           if plant and plant.steps else 0.0),
                **self.realtime}
         ev = plant.events if plant else dict.fromkeys(('clamped', 'stop_hits', 'holds',
                                                        'nonfinite'), 0)

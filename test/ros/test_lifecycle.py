@@ -159,6 +159,49 @@ def test_plant_stops_and_resumes_stepping_and_holds_when_the_controller_deactiva
         peer.close()
 
 
+def test_plant_tick_takes_the_newest_command_and_drops_one_sent_before_activation(
+        tmp_path, domain_id, procs, monkeypatch):
+    """
+    Realtime: the tick takes the command from its reader (no executor callback) and applies it.
+
+    A command published while the plant is only configured waits in the reader; the first
+    tick after ``activate`` finds it older than the activation and drops it (the safe
+    reaction holds, ``inactive_commands`` counts it). Commands answering the states are
+    then applied as sent (each state's ``effort`` is one of them) and their round trip and
+    fresh steps are counted.
+    """
+    procs.append(start_node('plant', domain_id, tmp_path, 'autostart:=false',
+                            'diagnostics_rate_hz:=20.0', 'command_timeout:=1.0'))
+    peer = Peer(domain_id, monkeypatch)
+    before, answer = (5.0, -7.0, 3.0), (2.0, 30.0, 4.0)   # within the torque limits
+    try:
+        assert peer.transition('plant', CONFIGURE)
+        peer.wait_for(lambda: peer.cmd_pub.get_subscription_count() >= 1, 30, procs,
+                      'the plant subscribed to the commands')
+        peer.publish_command(before)
+        peer.spin(0.3)   # received, well within command_timeout (1 s) of the activation
+        assert peer.transition('plant', ACTIVATE)
+        peer.wait_for(lambda: len(peer.states) > 20, 30, procs, 'states after activate')
+        first = [effort for _, _, _, effort in peer.states[:20]]
+        assert all(not np.allclose(e, before) for e in first), 'the old command was applied'
+        answered = 0
+        while answered < 300:
+            peer.spin(0.002)
+            _, stamp, _, _ = peer.states[-1]
+            peer.publish_command(answer, tag=stamp)
+            answered += 1
+        peer.spin(0.3)
+        efforts = [effort for _, _, _, effort in peer.states[-200:]]
+        assert any(np.allclose(e, answer) for e in efforts), 'no answer was applied'
+        peer.wait_for(lambda: int(peer.diag.get('plant: timing', {}).get('fresh', 0)) >= 1,
+                      10, procs, 'a fresh step counted')
+        diag = peer.diag['plant: timing']
+        assert int(diag['inactive_commands']) >= 1
+        assert float(diag['rtt_p50_ms']) > 0.0
+    finally:
+        peer.close()
+
+
 def test_configured_plant_publishes_the_urdf_latched(tmp_path, domain_id, procs, monkeypatch):
     """``robot_description`` (std_msgs/String, reliable, transient local) from configure on."""
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
