@@ -5,10 +5,12 @@ The pair is what the plant and the controller would cost if they did nothing but
 publisher runs a 1 kHz steady-clock timer and publishes a 3-joint ``JointState`` stamped
 with its publication time; the echo answers every state with a ``Float64MultiArray``
 carrying the same stamp label as our controller's commands. The publisher times the
-period of its timer and the round trip of each answer. Both use the EventsExecutor, as our
-nodes do by default, and report their own CPU time at the end, so `puma-fuzzy-ctc bench
-loop` can give the plant's and the controller's cost as ratios to the pair measured in the
-same benchmark run, on the same machine, under the same load.
+period of its timer and the round trip of each answer. The timer's callback takes the
+answer from its reader, as the plant's tick takes its command (no executor callback), and
+the round trip ends at DDS's receipt of the answer, as the plant's does. Both use the
+EventsExecutor, as our nodes do by default, and report their own CPU time at the end, so
+`puma-fuzzy-ctc bench loop` can give the plant's and the controller's cost as ratios to the
+pair measured in the same benchmark run, on the same machine, under the same load.
 
 ``python -m puma_fuzzy_ctc.benchmarks.bare_pair ROLE --duration S --out FILE`` runs one
 side (ROLE ``publisher`` or ``echo``); `run_pair` starts both in their own ROS domain and
@@ -65,33 +67,40 @@ def _publisher(duration, warmup, priority=0):
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
+    from puma_fuzzy_ctc.nodes.qos import PolledSubscription
 
     node = Node('bare_publisher')
     msg = JointState(name=['joint_1', 'joint_2', 'joint_3'], position=[0.0] * 3,
                      velocity=[0.0] * 3, effort=[0.0] * 3)
     pub = node.create_publisher(JointState, PAIR_STATE_TOPIC, _qos())
+    # the answers are taken in the tick, as the plant's tick takes its commands
+    replies = PolledSubscription(node, Float64MultiArray, PAIR_ECHO_TOPIC, _qos())
     sent = {}
     rtt, period = [], []
     last = [0]
     recording = [False]
-    # the pair's fresh steps, as the plant counts them: the answer to the last state came
-    # before this tick, and this tick is on time (within half a period of its deadline)
-    fresh = {'last_label': None, 'answered': False, 'fresh': 0, 'steps': 0}
-
-    def on_echo(reply):
-        label = reply.layout.dim[0].label if reply.layout.dim else ''
-        if label == fresh['last_label']:
-            fresh['answered'] = True
-        t_sent = sent.pop(label, None)
-        if t_sent is not None and recording[0]:
-            rtt.append(time.perf_counter_ns() - t_sent)
+    # the pair's fresh steps, as the plant counts them: this tick is on time (at most half
+    # a period after its deadline) and the answer to the last state came before it
+    fresh = {'last_label': None, 'fresh': 0, 'steps': 0}
+    grid = [0]  # the timer's deadlines: grid + k periods (monotonic)
 
     def on_timer():
         now = time.perf_counter_ns()
+        answered = False
+        taken = replies.take()
+        if taken is not None:
+            reply, info = taken
+            label = reply.layout.dim[0].label if reply.layout.dim else ''
+            answered = label == fresh['last_label']
+            sent_at = sent.pop(label, None)
+            if sent_at is not None and recording[0]:
+                # as the plant measures its own: publication to DDS's receipt of the answer
+                rtt.append((info['received_timestamp'] or time.time_ns()) - sent_at)
         if last[0] and recording[0]:
             period.append(now - last[0])
             fresh['steps'] += 1
-            if fresh['answered'] and now - last[0] <= 1_500_000:
+            on_time = (time.monotonic_ns() - grid[0]) % 1_000_000 <= 500_000
+            if answered and on_time and now - last[0] <= 1_500_000:
                 fresh['fresh'] += 1
         last[0] = now
         stamp = time.time_ns()
@@ -99,11 +108,11 @@ def _publisher(duration, warmup, priority=0):
         label = 'state_stamp_ns=' + str(stamp)
         if len(sent) > 1000:
             sent.clear()
-        sent[label] = now
-        fresh['last_label'], fresh['answered'] = label, False
+        sent[label] = stamp
+        fresh['last_label'] = label
         pub.publish(msg)
 
-    node.create_subscription(Float64MultiArray, PAIR_ECHO_TOPIC, on_echo, _qos())
+    grid[0] = time.monotonic_ns()
     node.create_timer(1e-3, on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
     scheduling = _set_priority(priority)
     _spin_until(node, warmup)
@@ -111,6 +120,7 @@ def _publisher(duration, warmup, priority=0):
     cpu0, wall0 = _cpu_seconds(), time.monotonic()
     _spin_until(node, duration)
     cpu, wall = _cpu_seconds() - cpu0, time.monotonic() - wall0
+    replies.destroy()
     node.destroy_node()
     return {'role': 'publisher', 'cpu_s': cpu, 'wall_s': wall, 'states': len(period) + 1,
             'answers': len(rtt), 'cpu_share': cpu / wall, 'scheduling': scheduling,
@@ -193,9 +203,10 @@ def run_pair(duration=10.0, warmup=2.0, domain_id=None, priority=0):
     -------
     dict
         ``publisher_cpu_per_sim_s`` and ``echo_cpu_per_sim_s`` (CPU seconds per second of
-        1 kHz states), ``rtt_p50_ms``, ``rtt_p99_ms``, ``period_p99_ms``, ``fresh_share``
-        (% of ticks on time whose previous state was answered before them: the plant's
-        fresh share for the pair), ``scheduling``, counts.
+        1 kHz states), ``rtt_p50_ms``, ``rtt_p99_ms`` (a state's publication to DDS's
+        receipt of its answer, as the plant measures its own), ``period_p99_ms``,
+        ``fresh_share`` (% of ticks on time that took the answer to the state before them:
+        the plant's count for the pair), ``scheduling``, counts.
 
     Raises
     ------

@@ -122,6 +122,7 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
         'loadavg_1min': load0,
         'realtime': plant.get('realtime', ''),
         'fresh_share': 100.0 * _f(plant, 'fresh_share'),
+        'fresh_by_deadline_share': 100.0 * _f(plant, 'fresh_by_deadline_share'),
         'plant_steps': _f(plant, 'steps'),
         'plant_cycles': _f(plant, 'cycles'),
         'plant_overruns': _f(plant, 'overruns'),
@@ -300,7 +301,8 @@ def markdown(res):
     return '\n'.join(lines) + '\n'
 
 
-_UNITS = {'fresh_share': '%', 'bag_fresh_share': '%', 'bag_fresh_share_strict': '%',
+_UNITS = {'fresh_share': '%', 'fresh_by_deadline_share': '%', 'bag_fresh_share': '%',
+          'bag_fresh_share_strict': '%',
           'wall_s': 's', 'sim_s': 's', 'loadavg_1min': ''}
 
 
