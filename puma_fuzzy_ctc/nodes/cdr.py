@@ -1,0 +1,222 @@
+"""
+The loop's messages as serialized bytes: CDR encoding and decoding of its three types.
+
+The plant and the controller take and publish ``sensor_msgs/JointState``,
+``std_msgs/Float64MultiArray`` and ``rosgraph_msgs/Clock`` as the bytes DDS carries, not as
+rclpy message objects: rclpy's conversion between the C message and its Python object cost
+about 75 us a take and 70 us a publish of the loop's messages on a cold cache (measured
+here, docs/benchmarks.md), three or four times per 1 ms cycle, where packing and unpacking
+the bytes with `struct` costs a few microseconds.
+
+The format is classic CDR (XCDR1), little endian, as Fast DDS and every ROS 2 rmw write
+it: a 4-byte encapsulation header (``00 01 00 00``), then the fields in order, each aligned
+to its own size counted from the end of the header; a string is a uint32 length that
+includes the terminating NUL, the bytes and the NUL; a sequence is a uint32 count and its
+elements. The tests check every function against ``rclpy.serialization`` both ways.
+Malformed bytes raise `CdrError` (never anything else), which the nodes count as a bad
+message.
+"""
+
+import struct
+
+__all__ = ['CdrError', 'JointStateView', 'JointStateEncoder', 'decode_joint_state',
+           'decode_float64_multi_array', 'encode_float64_multi_array', 'encode_clock']
+
+_HEADER = b'\x00\x01\x00\x00'      # CDR, little endian
+_BIG_ENDIAN = b'\x00\x00'          # CDR_BE: no rmw on a little-endian machine writes it
+_U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')
+_MULTI_ARRAY_HEAD = struct.Struct('<II')   # dim size, stride
+_DOUBLES = {}
+
+
+class CdrError(ValueError):
+    """The bytes are not a well-formed little-endian CDR message of the expected type."""
+
+
+def _doubles(n):
+    s = _DOUBLES.get(n)
+    if s is None:
+        s = _DOUBLES[n] = struct.Struct(f'<{n}d')
+    return s
+
+
+def _check_header(buf):
+    if len(buf) < 4 or buf[:2] != _HEADER[:2]:
+        kind = 'big-endian CDR' if buf[:2] == _BIG_ENDIAN else 'not CDR'
+        raise CdrError(f'{kind}: encapsulation header {bytes(buf[:4]).hex() or "missing"}')
+
+
+def _string_end(buf, o):
+    """Return (start, end) of the string's characters at payload offset ``o`` (aligned)."""
+    o += -o & 3
+    (n,) = _U32.unpack_from(buf, 4 + o)
+    start = o + 4
+    if n == 0 or start + n > len(buf) - 4:
+        raise CdrError(f'a string of length {n} at offset {o} does not fit')
+    return start, start + n - 1
+
+
+def _double_sequence(buf, o):
+    """Return (values, next offset) of the float64 sequence at payload offset ``o``."""
+    o += -o & 3
+    (n,) = _U32.unpack_from(buf, 4 + o)
+    o += 4
+    if not n:
+        return (), o
+    o += -o & 7
+    if o + 8 * n > len(buf) - 4:
+        raise CdrError(f'a sequence of {n} doubles at offset {o} does not fit')
+    return _doubles(n).unpack_from(buf, 4 + o), o + 8 * n
+
+
+class JointStateView:
+    """The fields of a ``JointState`` the loop reads: names, values, stamp (ns)."""
+
+    __slots__ = ('sec', 'nanosec', 'name', 'position', 'velocity', 'effort')
+
+    def __init__(self, sec, nanosec, name, position, velocity, effort):
+        self.sec, self.nanosec = sec, nanosec
+        self.name, self.position, self.velocity, self.effort = name, position, velocity, effort
+
+    @property
+    def stamp_ns(self):
+        return self.sec * 1_000_000_000 + self.nanosec
+
+
+_names_cache = {}
+
+
+def decode_joint_state(buf):
+    """
+    Decode a serialized ``sensor_msgs/JointState``; return a `JointStateView`.
+
+    The name list is decoded once per distinct byte block and the same list object is
+    returned for every later message that carries the same names (a consumer that rebuilds
+    an index map when the names change compares them cheaply). ``header.frame_id`` is
+    skipped.
+    """
+    try:
+        _check_header(buf)
+        sec, nanosec = _STAMP.unpack_from(buf, 4)
+        _, o = _string_end(buf, 8)                 # frame_id
+        o = o + 1
+        o += -o & 3
+        (count,) = _U32.unpack_from(buf, 4 + o)
+        first = o
+        o += 4
+        for _ in range(count):
+            _, end = _string_end(buf, o)
+            o = end + 1
+        key = bytes(buf[4 + first:4 + o])
+        names = _names_cache.get(key)
+        if names is None:
+            names, p = [], first + 4
+            for _ in range(count):
+                start, end = _string_end(buf, p)
+                names.append(bytes(buf[4 + start:4 + end]).decode('utf-8'))
+                p = end + 1
+            if len(_names_cache) < 64:
+                _names_cache[key] = names
+        position, o = _double_sequence(buf, o)
+        velocity, o = _double_sequence(buf, o)
+        effort, o = _double_sequence(buf, o)
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise CdrError(f'not a well-formed JointState ({exc})') from None
+    return JointStateView(sec, nanosec, names, position, velocity, effort)
+
+
+def _pad(o, align):
+    return -o & (align - 1)
+
+
+def _string_bytes(text, o):
+    """Return the CDR bytes of string ``text`` at payload offset ``o`` (with the padding)."""
+    raw = text.encode('utf-8') + b'\x00'
+    return b'\x00' * _pad(o, 4) + _U32.pack(len(raw)) + raw
+
+
+class JointStateEncoder:
+    """
+    Serialize ``JointState`` messages of fixed ``names`` (frame_id empty) fast.
+
+    Everything but the stamp and the values is laid out once; `encode` packs the stamp and
+    ``len(names)`` positions, velocities and efforts (all three of that length) into one
+    precompiled `struct` format.
+    """
+
+    def __init__(self, names):
+        self.n = n = len(names)
+        o = 8
+        fixed = _string_bytes('', o)
+        o += len(fixed)
+        fixed += b'\x00' * _pad(o, 4) + _U32.pack(n)
+        o += _pad(o, 4) + 4
+        for name in names:
+            part = _string_bytes(name, o)
+            fixed += part
+            o += len(part)
+        fmt = f'<4siI{len(fixed)}s'
+        for _ in range(3):
+            p = _pad(o, 4)
+            fmt += 'x' * p + 'I'
+            o += p + 4
+            p = _pad(o, 8)
+            fmt += 'x' * p + f'{n}d'
+            o += p + 8 * n
+        self._fixed = fixed
+        self._struct = struct.Struct(fmt)
+        self.size = self._struct.size
+
+    def encode(self, stamp_ns, position, velocity, effort):
+        """Return the bytes of the state (``stamp_ns``: integer ns; values: n each)."""
+        n = self.n
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        return self._struct.pack(_HEADER, sec, nanosec, self._fixed, n, *position, n,
+                                 *velocity, n, *effort)
+
+
+def decode_float64_multi_array(buf):
+    """
+    Decode a serialized ``std_msgs/Float64MultiArray``; return ``(data, label)``.
+
+    ``data`` is a tuple of floats; ``label`` the first dimension's label (None without
+    a dimension).
+    """
+    try:
+        _check_header(buf)
+        (dims,) = _U32.unpack_from(buf, 4)
+        o, label = 4, None
+        for k in range(dims):
+            start, end = _string_end(buf, o)
+            if k == 0:
+                label = bytes(buf[4 + start:4 + end]).decode('utf-8')
+            o = end + 1
+            o += -o & 3
+            o += 8                                  # size, stride
+        o += -o & 3
+        o += 4                                      # data_offset
+        data, o = _double_sequence(buf, o)
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise CdrError(f'not a well-formed Float64MultiArray ({exc})') from None
+    return data, label
+
+
+def encode_float64_multi_array(data, label, size=None, stride=None):
+    """
+    Return the bytes of a ``Float64MultiArray`` with one dimension labelled ``label``.
+
+    ``size`` and ``stride`` default to ``len(data)``; ``data_offset`` is 0.
+    """
+    n = len(data)
+    size = n if size is None else size
+    stride = n if stride is None else stride
+    head = _U32.pack(1) + _string_bytes(label, 4)
+    head += b'\x00' * _pad(len(head), 4) + _MULTI_ARRAY_HEAD.pack(size, stride)
+    head += _U32.pack(0) + _U32.pack(n)               # data_offset, the data's count
+    return _HEADER + head + b'\x00' * _pad(len(head), 8) + _doubles(n).pack(*data)
+
+
+def encode_clock(stamp_ns):
+    """Return the bytes of a ``rosgraph_msgs/Clock`` at ``stamp_ns`` (integer ns)."""
+    return _HEADER + _STAMP.pack(*divmod(stamp_ns, 1_000_000_000))
