@@ -1,12 +1,14 @@
 """
-The loop's messages as serialized bytes: CDR encoding and decoding of its three types.
+The loop's messages as serialized bytes: CDR encoding and decoding of its four types.
 
 The plant and the controller take and publish ``sensor_msgs/JointState``,
-``std_msgs/Float64MultiArray`` and ``rosgraph_msgs/Clock`` as the bytes DDS carries, not as
-rclpy message objects: rclpy's conversion between the C message and its Python object cost
+``std_msgs/Float64MultiArray`` and ``rosgraph_msgs/Clock``, and publish their
+``diagnostic_msgs/DiagnosticArray``, as the bytes DDS carries, not as rclpy message
+objects: rclpy's conversion between the C message and its Python object cost
 about 75 us a take and 70 us a publish of the loop's messages on a cold cache (measured
 here, docs/benchmarks.md), three or four times per 1 ms cycle, where packing and unpacking
-the bytes with `struct` costs a few microseconds.
+the bytes with `struct` costs a few microseconds; a diagnostics status of 60 key-value
+pairs took 280 us to build as messages, in the thread that answers the states.
 
 The format is classic CDR (XCDR1), little endian, as Fast DDS and every ROS 2 rmw write
 it: a 4-byte encapsulation header (``00 01 00 00``), then the fields in order, each aligned
@@ -20,7 +22,8 @@ message.
 import struct
 
 __all__ = ['CdrError', 'JointStateView', 'JointStateEncoder', 'decode_joint_state',
-           'decode_float64_multi_array', 'encode_float64_multi_array', 'encode_clock']
+           'decode_float64_multi_array', 'encode_float64_multi_array', 'encode_clock',
+           'encode_diagnostic_array']
 
 _HEADER = b'\x00\x01\x00\x00'      # CDR, little endian
 _BIG_ENDIAN = b'\x00\x00'          # CDR_BE: no rmw on a little-endian machine writes it
@@ -87,14 +90,16 @@ class JointStateView:
 _names_cache = {}
 
 
-def decode_joint_state(buf):
+def decode_joint_state(buf, max_names=None):
     """
     Decode a serialized ``sensor_msgs/JointState``; return a `JointStateView`.
 
     The name list is decoded once per distinct byte block and the same list object is
     returned for every later message that carries the same names (a consumer that rebuilds
     an index map when the names change compares them cheaply). ``header.frame_id`` is
-    skipped.
+    skipped. A message with more than ``max_names`` names is not read further: its view
+    has that many empty names and no values (the consumer refuses it by its size without
+    paying for the rest).
     """
     try:
         _check_header(buf)
@@ -103,6 +108,8 @@ def decode_joint_state(buf):
         o = o + 1
         o += -o & 3
         (count,) = _U32.unpack_from(buf, 4 + o)
+        if max_names is not None and count > max_names:
+            return JointStateView(sec, nanosec, [''] * min(count, len(buf)), (), (), ())
         first = o
         o += 4
         for _ in range(count):
@@ -220,3 +227,44 @@ def encode_float64_multi_array(data, label, size=None, stride=None):
 def encode_clock(stamp_ns):
     """Return the bytes of a ``rosgraph_msgs/Clock`` at ``stamp_ns`` (integer ns)."""
     return _HEADER + _STAMP.pack(*divmod(stamp_ns, 1_000_000_000))
+
+
+_string_chunks = {}
+_ZEROS = (b'', b'\x00', b'\x00\x00', b'\x00\x00\x00')
+
+
+def encode_diagnostic_array(stamp_ns, level, name, message, hardware_id, pairs):
+    """
+    Return the bytes of a ``DiagnosticArray`` with one status (frame_id empty).
+
+    ``level`` is the status byte (0 OK, 1 WARN, 2 ERROR, 3 STALE); ``pairs`` a sequence of
+    ``(key, value)`` strings.
+    """
+    buf = bytearray(_HEADER)
+    buf += _STAMP.pack(*divmod(stamp_ns, 1_000_000_000))
+    pack = _U32.pack
+    cache = _string_chunks
+
+    def string(text):                               # aligned to 4 from the payload's start
+        chunk = cache.get(text)
+        if chunk is None:
+            raw = text.encode('utf-8')
+            chunk = pack(len(raw) + 1) + raw + b'\x00'
+            if len(cache) < 4096:                   # keys and most values repeat
+                cache[text] = chunk
+        buf.extend(_ZEROS[-len(buf) & 3])           # len(buf) - 4 is the payload offset
+        buf.extend(chunk)
+
+    string('')                                      # header.frame_id
+    buf.extend(_ZEROS[-len(buf) & 3])
+    buf.extend(pack(1))                             # one status
+    buf.append(level)
+    string(name)
+    string(message)
+    string(hardware_id)
+    buf.extend(_ZEROS[-len(buf) & 3])
+    buf.extend(pack(len(pairs)))
+    for key, value in pairs:
+        string(key)
+        string(value)
+    return bytes(buf)

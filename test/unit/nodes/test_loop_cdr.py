@@ -4,6 +4,7 @@ import random
 
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
+from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -119,3 +120,28 @@ def test_malformed_bytes_raise_cdr_error_only():
         garbage[at:at + 4] = (0xFFFFFFF0).to_bytes(4, 'little')   # an impossible length
         with pytest.raises(cdr.CdrError):
             decode(bytes(garbage))
+
+
+def test_a_state_with_too_many_names_is_not_read_past_its_count():
+    rng = random.Random(2)
+    msg = _joint_state(rng, [f'j{k}' for k in range(300)], (300, 300, 300))
+    view = cdr.decode_joint_state(serialize_message(msg), max_names=256)
+    assert len(view.name) == 300 and view.position == view.velocity == view.effort == ()
+    full = cdr.decode_joint_state(serialize_message(msg), max_names=300)
+    assert full.name == list(msg.name) and list(full.position) == list(msg.position)
+
+
+@pytest.mark.parametrize('n', [0, 1, 2, 61])
+def test_encode_diagnostic_array_writes_what_rclpy_reads(n):
+    rng = random.Random(n)
+    pairs = [('k' * rng.randrange(0, 9) + str(i), f'{rng.uniform(-9, 9):.6g}' * (i % 3))
+             for i in range(n)]
+    for level, name, message, hw in ((0, 'plant: timing', 't=1.000s', 'puma560_sim'),
+                                     (2, 'x', '', 'puma560 /arm_2'), (1, '', 'é', '')):
+        raw = cdr.encode_diagnostic_array(1797560696054238096, level, name, message, hw, pairs)
+        msg = deserialize_message(raw, DiagnosticArray)
+        assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == 1797560696054238096
+        (st,) = msg.status
+        assert (st.level, st.name, st.message, st.hardware_id) == (bytes((level,)), name,
+                                                                   message, hw)
+        assert [(kv.key, kv.value) for kv in st.values] == pairs
