@@ -63,20 +63,24 @@ class PolledSubscription:
     which is what every executor waits on.
     """
 
-    def __init__(self, node, msg_type, topic, qos):
+    def __init__(self, node, msg_type, topic, qos, raw=False):
         from rclpy.impl.implementation_singleton import rclpy_implementation
         from rclpy.type_support import check_is_valid_msg_type
         check_is_valid_msg_type(msg_type)  # imports the type support the handle needs
-        self.msg_type = msg_type
+        self.msg_type, self.raw = msg_type, raw
         with node.handle:
             self.handle = rclpy_implementation.Subscription(
                 node.handle, msg_type, topic, qos.get_c_qos_profile())
 
     def take(self):
-        """Return the newest ``(message, info)`` (info: rmw's timestamps) or None."""
+        """
+        Return the newest ``(message, info)`` or None; info: rmw's timestamps.
+
+        With ``raw`` the message is its serialized bytes (`puma_fuzzy_ctc.nodes.cdr`).
+        """
         try:
             with self.handle:
-                return self.handle.take_message(self.msg_type, False)
+                return self.handle.take_message(self.msg_type, self.raw)
         except InvalidHandle:  # destroyed meanwhile (re-created by a poll)
             return None
 
@@ -110,12 +114,14 @@ class AdaptiveSubscription:
         takes its command this way, as ros2_control's update reads its command buffer).
     period : float
         Seconds between two looks at the publishers' QoS.
+    raw : bool
+        Deliver (or take) the serialized bytes instead of a message object.
 
     """
 
-    def __init__(self, node, msg_type, topic, callback, period=1.0):
+    def __init__(self, node, msg_type, topic, callback, period=1.0, raw=False):
         from rclpy.clock import Clock, ClockType
-        self._node, self._type, self._callback = node, msg_type, callback
+        self._node, self._type, self._callback, self._raw = node, msg_type, callback, raw
         self.topic = node.resolve_topic_name(topic)
         self.reliability = ReliabilityPolicy.RELIABLE
         self.subscription = self._create(self.reliability)
@@ -125,9 +131,10 @@ class AdaptiveSubscription:
 
     def _create(self, reliability):
         if self._callback is None:
-            return PolledSubscription(self._node, self._type, self.topic, latest_qos(reliability))
+            return PolledSubscription(self._node, self._type, self.topic,
+                                      latest_qos(reliability), self._raw)
         return self._node.create_subscription(self._type, self.topic, self._callback,
-                                              latest_qos(reliability))
+                                              latest_qos(reliability), raw=self._raw)
 
     def _destroy(self, subscription):
         if self._callback is None:
