@@ -54,6 +54,8 @@ from puma_fuzzy_ctc.model.params import load_parameter_set
 from puma_fuzzy_ctc.simulation.drive import Drive, Plant
 from puma_fuzzy_ctc.nodes._common import (Histogram, Throttle, diagnostic_array, latest_qos,
                                           main_for, realtime_qos)
+from puma_fuzzy_ctc.nodes.cdr import (CdrError, JointStateEncoder, decode_float64_multi_array,
+                                      encode_clock)
 from puma_fuzzy_ctc.nodes.managed import ManagedNode, TransitionCallbackReturn
 from puma_fuzzy_ctc.nodes.qos import AdaptiveSubscription, latched_qos
 from puma_fuzzy_ctc.nodes.ticker import DeadlineLoop
@@ -116,8 +118,8 @@ class PlantNode(ManagedNode):
         self._max_steps = int(round(c.duration / c.dt)) if c.duration > 0 else -1
         self._timeout_ns = int(c.command_timeout * _NS)
         self._lock_timeout_ns = int(c.lockstep_timeout * _NS)
-        self._js = JointState(name=list(c.joints))
-        self._clock_msg = ClockMsg()
+        # states, commands and /clock go out and come in as CDR bytes (nodes/cdr.py)
+        self._encoder = JointStateEncoder(list(c.joints))
         # latest valid command: (3 floats, stamp of the state it was computed from (ns),
         # arrival time (ns: the ROS clock in lockstep, the time DDS received it in realtime)),
         # one tuple: the tick thread reads it whole
@@ -141,7 +143,8 @@ class PlantNode(ManagedNode):
         # reliable or best effort, as the command publishers offer; in realtime the tick
         # takes the newest command itself (no executor callback)
         self._cmd_sub = AdaptiveSubscription(self, Float64MultiArray, self._command_topic,
-                                             self._on_command if self._lockstep else None)
+                                             self._on_command if self._lockstep else None,
+                                             raw=True)
         self._entities.append((lambda s: s.destroy(), self._cmd_sub))
         if c.probe_topic:
             self._entities.append((sub, self.create_subscription(
@@ -330,8 +333,7 @@ class PlantNode(ManagedNode):
         # clock is then one step behind the stamp, within the gate's future tolerance)
         self._publish_state(stamp, self._plant.applied.tolist())
         if self._clock_pub is not None:
-            self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(stamp, _NS)
-            self._clock_pub.publish(self._clock_msg)
+            self._clock_pub.publish(encode_clock(stamp))
         if self._plant.steps == self._max_steps:
             self.finished = True
             self._t_end = time.perf_counter()
@@ -341,11 +343,7 @@ class PlantNode(ManagedNode):
         return True
 
     def _publish_state(self, stamp, tau):
-        m = self._js
-        m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp, _NS)
-        m.position = self._plant.q.tolist()
-        m.velocity = self._plant.qd.tolist()
-        m.effort = tau
+        data = self._encoder.encode(stamp, self._plant.q.tolist(), self._plant.qd.tolist(), tau)
         self._last_stamp = stamp
         if self._lockstep:  # wall time per step: publication to publication (the watchdog's)
             now = time.perf_counter_ns()
@@ -356,19 +354,22 @@ class PlantNode(ManagedNode):
             k = self.n['cycles'] & _RING_MASK
             self._ring_stamp[k] = stamp
             self._ring_pub[k] = time.time_ns()  # the clock of DDS's receive times
-        self._pub.publish(m)
+        self._pub.publish(data)
 
-    def _parse(self, msg):
-        data = msg.data
-        if len(data) != 3 or not (math.isfinite(data[0]) and math.isfinite(data[1])
-                                  and math.isfinite(data[2])):
+    def _parse(self, raw):
+        """Return (3 torques, the stamp its label names or None) of a command's bytes."""
+        try:
+            data, label = decode_float64_multi_array(raw)
+        except CdrError:
+            data = label = None
+        if data is None or len(data) != 3 or not (
+                math.isfinite(data[0]) and math.isfinite(data[1]) and math.isfinite(data[2])):
             self.n['bad_commands'] += 1
             if self._warn_bad_command():  # once a second, before the logger's own work
                 self.get_logger().warning('ignoring a command that is not 3 finite numbers '
                                           f'({self.n["bad_commands"]} so far)')
             return None, None
-        dims = msg.layout.dim
-        return (data[0], data[1], data[2]), (parse_stamp_tag(dims[0].label) if dims else None)
+        return data, (parse_stamp_tag(label) if label is not None else None)
 
     def _on_command(self, msg):
         """Lockstep: step once the command for the last state comes (the executor's callback)."""
