@@ -42,7 +42,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from puma_fuzzy_ctc.control.gate import (MAX_TRAJECTORY_BYTES, REASONS, StateGate,
@@ -55,8 +55,9 @@ from puma_fuzzy_ctc.wire import (DIAGNOSTICS_TOPIC, STATE_TOPIC, TRAJECTORY_TOPI
 from puma_fuzzy_ctc.model.params import load_parameter_set
 from puma_fuzzy_ctc.model.dynamics import Puma560
 from puma_fuzzy_ctc.nodes._common import (Histogram, Throttle, diagnostic_array, main_for,
-                                          realtime_qos, stamp_ns, trajectory_qos,
+                                          realtime_qos, trajectory_qos,
                                           trajectory_to_reference)
+from puma_fuzzy_ctc.nodes.cdr import CdrError, decode_joint_state, encode_float64_multi_array
 from puma_fuzzy_ctc.nodes.controller_state import ControllerStatePublisher
 from puma_fuzzy_ctc.nodes.managed import ManagedNode
 from puma_fuzzy_ctc.nodes.qos import AdaptiveSubscription
@@ -78,6 +79,7 @@ class ControllerNode(ManagedNode):
         self.stale = True
         self.n = {'cycles': 0, 'without_reference': 0, 'rejected_states': 0,
                   **{f'rejected_{r}': 0 for r in REASONS}, 'rejected_torques': 0,
+                  'rejected_malformed': 0,
                   'resent_commands': 0, 'rejected_trajectories': 0, 'stale_events': 0,
                   'recoveries': 0, 'inactive_states': 0, 'hold_commands': 0}
         self._warn_rejected = Throttle(1.0)
@@ -105,9 +107,9 @@ class ControllerNode(ManagedNode):
         self._ref = None
         self._start_ns = None
         self._pending = None
-        self._cmd = Float64MultiArray()
-        self._cmd.layout.dim = [MultiArrayDimension(label='', size=3, stride=3)]
-        self._dim = self._cmd.layout.dim[0]
+        # commands go out as CDR bytes (nodes/cdr.py); the last one is kept for a re-send
+        self._cmd = None
+        self._label = ''             # the last command's label (the state it answered)
         self._good_wall = 0          # arrival of the last good state (steady ns)
         self._have_cmd = False
         self._gate = StateGate(c.joints, c.max_state_age)
@@ -121,7 +123,10 @@ class ControllerNode(ManagedNode):
         self._pub = self.create_publisher(Float64MultiArray, command_topic(c.effort_controller),
                                           realtime_qos())
         # reliable or best effort, as the state publishers offer (a sensor-style driver)
-        self._state_sub = AdaptiveSubscription(self, JointState, STATE_TOPIC, self._on_state)
+        # states come in as CDR bytes, decoded by nodes/cdr.py (not by rclpy: about 4 x
+        # cheaper, docs/benchmarks.md)
+        self._state_sub = AdaptiveSubscription(self, JointState, STATE_TOPIC, self._on_state,
+                                               raw=True)
         self._subs = [
             # raw: the size is checked before rclpy decodes the message (issue 13, item 6)
             self.create_subscription(JointTrajectory, TRAJECTORY_TOPIC, self._on_trajectory,
@@ -183,11 +188,12 @@ class ControllerNode(ManagedNode):
         lim = self._ctrl.limits
         tau = [min(max(float(g), -m), m) for g, m in zip(self._arm.gravity(q), lim)]
         signs = self._signs or (1.0, 1.0, 1.0)   # q is the model's: torques to the driver's
-        self._cmd.data = [s * t for s, t in zip(signs, tau)]
+        data = [s * t for s, t in zip(signs, tau)]
+        self._cmd = encode_float64_multi_array(data, self._label)
         self._pub.publish(self._cmd)
         self.n['hold_commands'] += 1
         self.get_logger().info('last command: gravity hold G(q) of the last state '
-                               f'{[round(x, 3) for x in self._cmd.data]} N m')
+                               f'{[round(x, 3) for x in data]} N m')
 
     def apply_config(self, old, new):
         if self._ctrl is None:  # unconfigured: configure reads the parameters
@@ -233,7 +239,7 @@ class ControllerNode(ManagedNode):
                                f'{"starts with the next state" if not start else "stamped"}')
         if self._pending is not None:
             pending, self._pending = self._pending, None
-            self._on_state(pending)
+            self._use_state(pending, time.perf_counter_ns(), time.thread_time_ns())
 
     def _problem(self, msg, stamp):
         """Return the reason (a counter suffix) why ``msg`` must not be used, or None."""
@@ -247,9 +253,13 @@ class ControllerNode(ManagedNode):
         self.n['rejected_states'] += 1
         self.n['rejected_' + reason] += 1
         if self._warn_rejected():  # once a second, before the text is built
-            detail = ('the law gave a non-finite torque: never sent' if reason == 'torques'
-                      else self._gate.detail(reason, msg.name, msg.position, msg.velocity,
-                                             stamp))
+            if reason == 'torques':
+                detail = 'the law gave a non-finite torque: never sent'
+            elif reason == 'malformed':
+                detail = f'not a well-formed serialized JointState ({msg})'
+            else:
+                detail = self._gate.detail(reason, msg.name, msg.position, msg.velocity,
+                                           stamp)
             self.get_logger().warning(f'rejected joint_states ({reason}): {detail}; '
                                       f'{self.n["rejected_states"]} rejected so far')
         if (self._have_cmd and not self.stale
@@ -266,13 +276,22 @@ class ControllerNode(ManagedNode):
                 '(the drive holds against gravity) until a valid state arrives',
                 throttle_duration_sec=1.0)
 
-    def _on_state(self, msg):
+    def _on_state(self, raw):
         if not self.active:  # rclpy has no lifecycle subscription: gated here
             self.n['inactive_states'] += 1
             return
         t0 = time.perf_counter_ns()
         c0 = time.thread_time_ns()
-        stamp = stamp_ns(msg.header.stamp)
+        try:
+            msg = decode_joint_state(raw, self._gate.max_names)
+        except CdrError as exc:
+            self._reject('malformed', exc, None)
+            return
+        self._use_state(msg, t0, c0)
+
+    def _use_state(self, msg, t0, c0):
+        """Answer state ``msg`` (a `JointStateView`); ``t0``, ``c0``: its arrival (timers)."""
+        stamp = msg.stamp_ns
         reason = self._problem(msg, stamp)
         if reason is not None:
             self._reject(reason, msg, stamp)
@@ -299,13 +318,12 @@ class ControllerNode(ManagedNode):
         c1 = time.thread_time_ns()
         if self._signs is not None:
             tau = [s * t for s, t in zip(self._signs, tau)]
-        self._cmd.data = tau
-        self._dim.label = stamp_tag(stamp)
+        self._label = stamp_tag(stamp)
+        self._cmd = encode_float64_multi_array(tau, self._label)
         self._pub.publish(self._cmd)
         self._have_cmd = True
         self.n['cycles'] += 1
-        self._live.maybe_publish(stamp, msg.header.stamp, self._gate.q, self._gate.qd, r, rd,
-                                 tau)
+        self._live.maybe_publish(stamp, self._gate.q, self._gate.qd, r, rd, tau)
         self.h['compute'].add(t1 - t0)
         self.h['compute_cpu'].add(c1 - c0)
         self.h['callback'].add(time.perf_counter_ns() - t0)

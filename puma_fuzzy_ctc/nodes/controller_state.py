@@ -16,6 +16,7 @@ as the command does. The stream is decimated in stamp time to ``controller_state
 (default 100 Hz; 0: off), so a lockstep run publishes the same cycles every time.
 """
 
+from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
 from puma_fuzzy_ctc.nodes.qos import realtime_qos
@@ -41,8 +42,8 @@ class ControllerStatePublisher:
                 JointState, f'~/{CONTROLLER_STATE_PREFIX}/{part}', realtime_qos())
             self._msgs[part] = JointState(name=list(joints))
 
-    def maybe_publish(self, stamp_ns, stamp_msg, q, qd, r, rd, tau):
-        """Publish this cycle's reference, error and output if one is due."""
+    def maybe_publish(self, stamp_ns, q, qd, r, rd, tau):
+        """Publish this cycle's reference, error and output (stamped ``stamp_ns``) if due."""
         if not self._period_ns or (self._next is not None and stamp_ns < self._next):
             return
         # the next due stamp; after a pause (a restarted clock) it starts again from here
@@ -53,6 +54,8 @@ class ControllerStatePublisher:
         err.position = [float(a - b) for a, b in zip(r, q)]
         err.velocity = [float(a - b) for a, b in zip(rd, qd)]
         out.effort = [float(x) for x in tau]
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        stamp_msg = Time(sec=sec, nanosec=nanosec)
         for part in CONTROLLER_STATE_PARTS:
             msg = self._msgs[part]
             msg.header.stamp = stamp_msg
