@@ -7,11 +7,12 @@ and diagnostics (the one-status DiagnosticArray every node publishes on ``/diagn
 
 import numpy as np
 from builtin_interfaces.msg import Duration
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import KeyValue
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from puma_fuzzy_ctc.control.reference import Reference
 from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.nodes.cdr import encode_diagnostic_array
 from puma_fuzzy_ctc.wire import status_name
 
 __all__ = ['reference_to_trajectory', 'trajectory_to_reference', 'stamp_ns', 'key_values',
@@ -81,18 +82,23 @@ def hardware_id(node, device):
 
 def diagnostic_array(node, task, level, message, values, device, stamp):
     """
-    Return a one-status DiagnosticArray as diagnostic_updater writes it.
+    Return a one-status DiagnosticArray as diagnostic_updater writes it, serialized.
 
     The status is named ``"<node name>: <task>"``; its values start with ``node`` (the
-    fully qualified node name), then ``values``.
+    fully qualified node name), then ``values`` (floats with 6 significant digits).
+    ``level`` is a ``DiagnosticStatus`` level (its byte or an int), ``stamp`` integer ns
+    or a ``builtin_interfaces/Time``. The bytes (`puma_fuzzy_ctc.nodes.cdr`) go to
+    ``Publisher.publish`` as they are: building the message objects took 280 us for the
+    plant's 60 values, in a thread the 1 kHz loop shares.
     """
-    status = DiagnosticStatus(level=level, name=status_name(node.get_name(), task),
-                              hardware_id=hardware_id(node, device), message=message,
-                              values=key_values({'node': node.get_fully_qualified_name(),
-                                                 **values}))
-    msg = DiagnosticArray(status=[status])
-    msg.header.stamp = stamp
-    return msg
+    if not isinstance(stamp, int):
+        stamp = stamp.sec * 1_000_000_000 + stamp.nanosec
+    if isinstance(level, bytes):
+        level = level[0]
+    pairs = [('node', node.get_fully_qualified_name())]
+    pairs += [(k, f'{v:.6g}' if isinstance(v, float) else str(v)) for k, v in values.items()]
+    return encode_diagnostic_array(stamp, level, status_name(node.get_name(), task), message,
+                                   hardware_id(node, device), pairs)
 
 
 def key_values(values):
