@@ -5,9 +5,11 @@ The pair is what the plant and the controller would cost if they did nothing but
 publisher runs a 1 kHz steady-clock timer and publishes a 3-joint ``JointState`` stamped
 with its publication time; the echo answers every state with a ``Float64MultiArray``
 carrying the same stamp label as our controller's commands. The publisher times the
-period of its timer and the round trip of each answer. The timer's callback takes the
-answer from its reader, as the plant's tick takes its command (no executor callback), and
-the round trip ends at DDS's receipt of the answer, as the plant's does. Both use the
+period of its timer and the round trip of each answer. By default the timer's callback
+takes the answer from its reader, as the realtime plant's tick takes its command (no
+executor callback), and the round trip ends at DDS's receipt of the answer, as the plant's
+does; with ``answers='callback'`` the answers come through a subscription callback, as a
+lockstep plant's commands do, and the round trip ends there. Both use the
 EventsExecutor, as our nodes do by default, and report their own CPU time at the end, so
 `puma-fuzzy-ctc bench loop` can give the plant's and the controller's cost as ratios to the
 pair measured in the same benchmark run, on the same machine, under the same load.
@@ -62,7 +64,7 @@ def _spin_until(node, seconds):
     executor.remove_node(node)
 
 
-def _publisher(duration, warmup, priority=0):
+def _publisher(duration, warmup, priority=0, answers='taken'):
     from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -73,8 +75,10 @@ def _publisher(duration, warmup, priority=0):
     msg = JointState(name=['joint_1', 'joint_2', 'joint_3'], position=[0.0] * 3,
                      velocity=[0.0] * 3, effort=[0.0] * 3)
     pub = node.create_publisher(JointState, PAIR_STATE_TOPIC, _qos())
-    # the answers are taken in the tick, as the plant's tick takes its commands
-    replies = PolledSubscription(node, Float64MultiArray, PAIR_ECHO_TOPIC, _qos())
+    # 'taken': the answers are taken in the tick, as the plant's realtime tick takes its
+    # commands; 'callback': they come through the executor, as the lockstep plant's do
+    replies = (PolledSubscription(node, Float64MultiArray, PAIR_ECHO_TOPIC, _qos())
+               if answers == 'taken' else None)
     sent = {}
     rtt, period = [], []
     last = [0]
@@ -84,18 +88,27 @@ def _publisher(duration, warmup, priority=0):
     fresh = {'last_label': None, 'fresh': 0, 'steps': 0}
     grid = [0]  # the timer's deadlines: grid + k periods (monotonic)
 
+    def on_answer(reply, received=None):
+        label = reply.layout.dim[0].label if reply.layout.dim else ''
+        sent_at = sent.pop(label, None)
+        if sent_at is not None and recording[0]:
+            # taken: publication to DDS's receipt of the answer, as the realtime plant
+            # measures its own; callback: to the callback, as a lockstep step is timed
+            rtt.append((received or time.time_ns()) - sent_at)
+        return label == fresh['last_label']
+
+    def on_callback(reply):
+        fresh['answered'] = on_answer(reply) or fresh.get('answered', False)
+
     def on_timer():
         now = time.perf_counter_ns()
-        answered = False
-        taken = replies.take()
-        if taken is not None:
-            reply, info = taken
-            label = reply.layout.dim[0].label if reply.layout.dim else ''
-            answered = label == fresh['last_label']
-            sent_at = sent.pop(label, None)
-            if sent_at is not None and recording[0]:
-                # as the plant measures its own: publication to DDS's receipt of the answer
-                rtt.append((info['received_timestamp'] or time.time_ns()) - sent_at)
+        if replies is not None:
+            taken = replies.take()
+            answered = taken is not None and on_answer(taken[0],
+                                                       taken[1]['received_timestamp'])
+        else:
+            answered = fresh.get('answered', False)
+        fresh['answered'] = False
         if last[0] and recording[0]:
             period.append(now - last[0])
             fresh['steps'] += 1
@@ -112,6 +125,8 @@ def _publisher(duration, warmup, priority=0):
         fresh['last_label'] = label
         pub.publish(msg)
 
+    if replies is None:
+        node.create_subscription(Float64MultiArray, PAIR_ECHO_TOPIC, on_callback, _qos())
     grid[0] = time.monotonic_ns()
     node.create_timer(1e-3, on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
     scheduling = _set_priority(priority)
@@ -120,10 +135,12 @@ def _publisher(duration, warmup, priority=0):
     cpu0, wall0 = _cpu_seconds(), time.monotonic()
     _spin_until(node, duration)
     cpu, wall = _cpu_seconds() - cpu0, time.monotonic() - wall0
-    replies.destroy()
+    if replies is not None:
+        replies.destroy()
     node.destroy_node()
     return {'role': 'publisher', 'cpu_s': cpu, 'wall_s': wall, 'states': len(period) + 1,
             'answers': len(rtt), 'cpu_share': cpu / wall, 'scheduling': scheduling,
+            'answers_by': answers,
             'rtt_p50_ms': _percentile(rtt, 50) / 1e6, 'rtt_p99_ms': _percentile(rtt, 99) / 1e6,
             'period_p50_ms': _percentile(period, 50) / 1e6,
             'period_p99_ms': _percentile(period, 99) / 1e6,
@@ -181,7 +198,7 @@ def _set_priority(priority):
     return f'SCHED_FIFO {priority}'
 
 
-def run_pair(duration=10.0, warmup=2.0, domain_id=None, priority=0):
+def run_pair(duration=10.0, warmup=2.0, domain_id=None, priority=0, answers='taken'):
     """
     Run the bare pair for ``duration`` s and return its figures.
 
@@ -198,6 +215,11 @@ def run_pair(duration=10.0, warmup=2.0, domain_id=None, priority=0):
         If > 0, every thread of both sides under SCHED_FIFO at this priority (set once
         rclpy and the node are up, so the DDS threads are included), like our nodes'
         ``thread_priority`` with ``realtime_scope`` process.
+    answers : {'taken', 'callback'}
+        How the publisher gets the echo's answers: taken from its reader in the timer's
+        callback (as the realtime plant's tick takes its commands; the round trip ends at
+        DDS's receipt) or through the executor in a subscription callback (as the lockstep
+        plant gets them, and as the issue's pair did; the round trip ends at the callback).
 
     Returns
     -------
@@ -227,7 +249,8 @@ def run_pair(duration=10.0, warmup=2.0, domain_id=None, priority=0):
             procs[role] = subprocess.Popen(
                 [sys.executable, '-m', 'puma_fuzzy_ctc.benchmarks.bare_pair', role,
                  '--duration', str(duration + extra), '--warmup', str(warmup),
-                 '--priority', str(int(priority)), '--out', str(outs[role])], env=env)
+                 '--priority', str(int(priority)), '--answers', answers,
+                 '--out', str(outs[role])], env=env)
         try:
             for proc in procs.values():
                 proc.wait(timeout=duration + warmup + 60)
@@ -248,7 +271,8 @@ def run_pair(duration=10.0, warmup=2.0, domain_id=None, priority=0):
             'echo_cpu_per_sim_s': echo['cpu_s'] / max(echo['answered'], 1) * 1000.0,
             'rtt_p50_ms': pub['rtt_p50_ms'], 'rtt_p99_ms': pub['rtt_p99_ms'],
             'period_p99_ms': pub['period_p99_ms'], 'fresh_share': pub['fresh_share'],
-            'scheduling': pub['scheduling'], 'states': pub['states'],
+            'scheduling': pub['scheduling'], 'answers_by': pub['answers_by'],
+            'states': pub['states'],
             'answers': pub['answers'], 'domain_id': domain, 'duration_s': duration}
 
 
@@ -260,16 +284,22 @@ def main(argv=None):
     parser.add_argument('--warmup', type=float, default=2.0)
     parser.add_argument('--priority', type=int, default=0,
                         help='SCHED_FIFO priority of every thread (default 0: normal)')
+    parser.add_argument('--answers', choices=('taken', 'callback'), default='taken',
+                        help="the publisher takes the answers in its timer (default) or "
+                             "gets them in a subscription callback")
     parser.add_argument('--out', default='-')
     args = parser.parse_args(argv)
     if args.role == 'pair':
-        res = run_pair(args.duration, args.warmup, priority=args.priority)
+        res = run_pair(args.duration, args.warmup, priority=args.priority,
+                       answers=args.answers)
     else:
         import rclpy
         rclpy.init()
         try:
-            res = (_publisher if args.role == 'publisher' else _echo)(
-                args.duration, args.warmup, args.priority)
+            if args.role == 'publisher':
+                res = _publisher(args.duration, args.warmup, args.priority, args.answers)
+            else:
+                res = _echo(args.duration, args.warmup, args.priority)
         finally:
             rclpy.try_shutdown()
     text = json.dumps(res, indent=1)

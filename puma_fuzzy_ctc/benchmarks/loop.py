@@ -18,8 +18,13 @@ It reports issue 12's ratios: plant CPU per simulated second / the bare publishe
 controller CPU / the bare echo's, controller round trip p50 / the pair's, lockstep step
 time p50 / the pair's round trip p50 (the ratios use the normal-scheduling run, like the
 pair's; the default run's ratios are taken against the pair run again under the same
-SCHED_FIFO priority, ``pair_fifo``). The pair's ``fresh_share`` (ticks on time whose last
-state was answered before them) is the floor the plant's fresh share can be read against.
+SCHED_FIFO priority, ``pair_fifo``). The realtime figures are compared with the pair whose
+publisher takes the answers in its timer (as the plant's tick takes its commands, the
+round trip ending at DDS's receipt); the lockstep step with the pair run a third time with
+the answers in a subscription callback (``pair_callback``, normal scheduling: as the
+lockstep plant gets its commands, and as lockstep runs by default). The pair's
+``fresh_share`` (ticks on time that took the answer to the state before them) is the
+floor the plant's fresh share can be read against.
 Also ``python -m puma_fuzzy_ctc.benchmarks.loop [--duration S] [--out MD]``.
 """
 
@@ -179,14 +184,19 @@ def _lockstep(tmp, duration, domain_id):
             'lockstep_timeouts': _f(plant, 'lockstep_timeouts')}
 
 
-def _pair(duration, domain_id, priority=0):
+def _pair(duration, domain_id, priority=0, answers='taken'):
     from puma_fuzzy_ctc.benchmarks.bare_pair import run_pair
     load0 = _load()
     return {'loadavg_1min': load0, **run_pair(duration, domain_id=domain_id,
-                                              priority=priority)}
+                                              priority=priority, answers=answers)}
 
 
-def _ratios(pair, rt, lock):
+def _ratios(pair, rt, lock, pair_callback):
+    """
+    The issue's ratios: the realtime run against ``pair`` (answers taken in the timer, as
+    the plant's tick takes its commands), lockstep against ``pair_callback`` (answers in a
+    subscription callback, as the lockstep plant gets its commands).
+    """
     def div(a, b):
         return a / b if b and b == b else float('nan')
     return {
@@ -196,7 +206,7 @@ def _ratios(pair, rt, lock):
                                              pair['echo_cpu_per_sim_s']),
         'controller_rtt_p50_over_bare': div(rt['rtt_controller_p50'], pair['rtt_p50_ms']),
         'lockstep_step_p50_over_bare_rtt_p50': div(lock['lockstep_step_p50'],
-                                                   pair['rtt_p50_ms']),
+                                                   pair_callback['rtt_p50_ms']),
     }
 
 
@@ -227,6 +237,8 @@ def run(args):
         runs['pair'] = _pair(pair_s, pair_dom)
         if priority > 0:  # the floor of the default run: the pair under the same FIFO
             runs['pair_fifo'] = _pair(pair_s, pair_dom, priority)
+        # lockstep's floor: the answers through a callback, normal scheduling (as lockstep)
+        runs['pair_callback'] = _pair(pair_s, pair_dom, 0, 'callback')
         # the graph runs take domain None: run_graph probes for a free one
         runs['realtime_default'] = _realtime(tmp, duration, None, priority, 'default', echo)
         runs['realtime_no_priority'] = _realtime(tmp, duration, None, 0, 'normal', echo)
@@ -238,12 +250,15 @@ def run(args):
                     tmp, duration, None, priority, 'default_loaded', echo)
                 runs['realtime_no_priority_loaded'] = _realtime(
                     tmp, duration, None, 0, 'normal_loaded', echo)
-    ratios = {'quiet': _ratios(runs['pair'], runs['realtime_no_priority'], runs['lockstep'])}
+    callback = runs['pair_callback']
+    ratios = {'quiet': _ratios(runs['pair'], runs['realtime_no_priority'], runs['lockstep'],
+                               callback)}
     ratios['quiet_default_priority'] = _ratios(runs.get('pair_fifo', runs['pair']),
-                                               runs['realtime_default'], runs['lockstep'])
+                                               runs['realtime_default'], runs['lockstep'],
+                                               callback)
     if load_n:
         ratios['loaded'] = _ratios(runs['pair_loaded'], runs['realtime_no_priority_loaded'],
-                                   runs['lockstep'])
+                                   runs['lockstep'], callback)
     figures = dict(runs['realtime_default'])
     figures.update(ratios['quiet'])
     targets = {}
@@ -283,7 +298,7 @@ def markdown(res):
     for key in keys:
         cells = ' | '.join(_cell(res['runs'][g].get(key, '')) for g in graph)
         lines.append(f'| {key} | {cells} | {_unit(key)} |')
-    for name in ('pair', 'pair_fifo', 'pair_loaded', 'lockstep'):
+    for name in ('pair', 'pair_fifo', 'pair_callback', 'pair_loaded', 'lockstep'):
         if name in res['runs']:
             items = res['runs'][name].items()
             lines += ['', f'{name}: ' + ', '.join(f'{k} {_cell(v)}' for k, v in items)]

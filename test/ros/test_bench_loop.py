@@ -4,8 +4,9 @@
 A short run (2 s realtime, 1 s lockstep, 1 s bare pair) of the real benchmark: the report
 has the four ratios, the default-settings and normal-scheduling realtime runs with their
 bag checks (stamp gaps, fresh share), the pair's (normal and under FIFO, with the pair's
-own fresh share) and the lockstep figures, and the load average beside each run. Domains:
-the graph runs probe for free ones; the pair its own.
+own fresh share; and with its answers in a callback, for lockstep) and the lockstep
+figures, and the load average beside each run. Domains: the graph runs probe for free
+ones; the pair its own.
 """
 
 import math
@@ -36,6 +37,11 @@ def test_bench_loop_reports_the_issue_figures():
     assert res['runs']['pair']['scheduling'] == 'SCHED_OTHER'
     assert res['runs']['pair_fifo']['scheduling'] == 'SCHED_FIFO 50'  # CI runs as root
     assert 0.0 < res['runs']['pair_fifo']['fresh_share'] <= 100.0
+    # the lockstep ratio's pair gets its answers through a callback, the others take them
+    assert res['runs']['pair_callback']['answers_by'] == 'callback'
+    assert res['runs']['pair']['answers_by'] == res['runs']['pair_fifo']['answers_by'] == 'taken'
+    assert res['ratios']['quiet']['lockstep_step_p50_over_bare_rtt_p50'] == (
+        res['runs']['lockstep']['lockstep_step_p50'] / res['runs']['pair_callback']['rtt_p50_ms'])
     assert res['runs']['lockstep']['lockstep_step_p50'] > 0
     assert set(res['targets']) == set(loop.TARGETS) | set(loop.RATIO_TARGETS)
     assert 'Machine:' in loop.markdown(res)
