@@ -148,12 +148,14 @@ class JointStateEncoder:
     Serialize ``JointState`` messages of fixed ``names`` (frame_id empty) fast.
 
     Everything but the stamp and the values is laid out once; `encode` packs the stamp and
-    ``len(names)`` positions, velocities and efforts (all three of that length) into one
-    precompiled `struct` format.
+    the values into one precompiled `struct` format. ``lengths``: how many positions,
+    velocities and efforts every message has (default ``len(names)`` each; 0 leaves that
+    array empty, as the controller_state stream does).
     """
 
-    def __init__(self, names):
+    def __init__(self, names, lengths=None):
         self.n = n = len(names)
+        self.lengths = tuple(lengths) if lengths is not None else (n, n, n)
         o = 8
         fixed = _string_bytes('', o)
         o += len(fixed)
@@ -164,23 +166,24 @@ class JointStateEncoder:
             fixed += part
             o += len(part)
         fmt = f'<4siI{len(fixed)}s'
-        for _ in range(3):
+        for k in self.lengths:
             p = _pad(o, 4)
             fmt += 'x' * p + 'I'
             o += p + 4
-            p = _pad(o, 8)
-            fmt += 'x' * p + f'{n}d'
-            o += p + 8 * n
+            if k:
+                p = _pad(o, 8)
+                fmt += 'x' * p + f'{k}d'
+                o += p + 8 * k
         self._fixed = fixed
         self._struct = struct.Struct(fmt)
         self.size = self._struct.size
 
-    def encode(self, stamp_ns, position, velocity, effort):
-        """Return the bytes of the state (``stamp_ns``: integer ns; values: n each)."""
-        n = self.n
+    def encode(self, stamp_ns, position=(), velocity=(), effort=()):
+        """Return the bytes of the state (``stamp_ns``: integer ns; values as ``lengths``)."""
+        npos, nvel, neff = self.lengths
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        return self._struct.pack(_HEADER, sec, nanosec, self._fixed, n, *position, n,
-                                 *velocity, n, *effort)
+        return self._struct.pack(_HEADER, sec, nanosec, self._fixed, npos, *position, nvel,
+                                 *velocity, neff, *effort)
 
 
 def decode_float64_multi_array(buf):

@@ -13,12 +13,14 @@ all stamped with the stamp of the state the cycle answered and named in ``joints
 JTC's ``feedback`` is ``joint_states`` itself. Reference and error are in the model's
 angles (those of the desired trajectory); with ``joint_signs`` the output carries the signs,
 as the command does. The stream is decimated in stamp time to ``controller_state_rate_hz``
-(default 100 Hz; 0: off), so a lockstep run publishes the same cycles every time.
+(default 100 Hz; 0: off), so a lockstep run publishes the same cycles every time. The
+messages go out as CDR bytes (`puma_fuzzy_ctc.nodes.cdr`): three message objects took
+about 200 us of the thread that answers the states.
 """
 
-from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
+from puma_fuzzy_ctc.nodes.cdr import JointStateEncoder
 from puma_fuzzy_ctc.nodes.qos import realtime_qos
 from puma_fuzzy_ctc.wire import CONTROLLER_STATE_PARTS, CONTROLLER_STATE_PREFIX
 
@@ -33,14 +35,16 @@ class ControllerStatePublisher:
         self._period_ns = int(round(1e9 / rate_hz)) if rate_hz > 0 else 0
         self._next = None
         self._pubs = {}
-        self._msgs = {}
         self.published = 0
         if not self._period_ns:
             return
         for part in CONTROLLER_STATE_PARTS:
             self._pubs[part] = node.create_publisher(
                 JointState, f'~/{CONTROLLER_STATE_PREFIX}/{part}', realtime_qos())
-            self._msgs[part] = JointState(name=list(joints))
+        n = len(joints)
+        # reference and error: position and velocity; output: effort
+        self._with_pv = JointStateEncoder(list(joints), (n, n, 0))
+        self._with_effort = JointStateEncoder(list(joints), (0, 0, n))
 
     def maybe_publish(self, stamp_ns, q, qd, r, rd, tau):
         """Publish this cycle's reference, error and output (stamped ``stamp_ns``) if due."""
@@ -48,18 +52,11 @@ class ControllerStatePublisher:
             return
         # the next due stamp; after a pause (a restarted clock) it starts again from here
         self._next = stamp_ns + self._period_ns
-        ref, err, out = (self._msgs[p] for p in CONTROLLER_STATE_PARTS)
-        ref.position = [float(x) for x in r]
-        ref.velocity = [float(x) for x in rd]
-        err.position = [float(a - b) for a, b in zip(r, q)]
-        err.velocity = [float(a - b) for a, b in zip(rd, qd)]
-        out.effort = [float(x) for x in tau]
-        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        stamp_msg = Time(sec=sec, nanosec=nanosec)
-        for part in CONTROLLER_STATE_PARTS:
-            msg = self._msgs[part]
-            msg.header.stamp = stamp_msg
-            self._pubs[part].publish(msg)
+        ref, err, out = (self._pubs[p] for p in CONTROLLER_STATE_PARTS)
+        ref.publish(self._with_pv.encode(stamp_ns, r, rd))
+        err.publish(self._with_pv.encode(stamp_ns, [a - b for a, b in zip(r, q)],
+                                         [a - b for a, b in zip(rd, qd)]))
+        out.publish(self._with_effort.encode(stamp_ns, effort=tau))
         self.published += 1
 
     def restart(self):

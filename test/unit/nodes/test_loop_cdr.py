@@ -66,6 +66,17 @@ def test_joint_state_encoder_writes_what_rclpy_reads(names):
     assert enc.size == len(enc.encode(0, [0.0] * n, [0.0] * n, [0.0] * n))
 
 
+@pytest.mark.parametrize('lengths', [(3, 3, 0), (0, 0, 3), (0, 0, 0), (3, 0, 3)])
+def test_joint_state_encoder_leaves_arrays_of_length_zero_empty(lengths):
+    names = _NAMES[0]
+    rng = random.Random(sum(lengths))
+    values = [_values(rng, k) for k in lengths]
+    enc = cdr.JointStateEncoder(names, lengths)
+    msg = deserialize_message(enc.encode(12_000_000_001, *values), JointState)
+    assert [list(msg.position), list(msg.velocity), list(msg.effort)] == values
+    assert list(msg.name) == names
+
+
 @pytest.mark.parametrize('dims', [0, 1, 2, 3])
 @pytest.mark.parametrize('n', [0, 1, 3, 7])
 def test_decode_float64_multi_array_reads_what_rclpy_writes(dims, n):
