@@ -11,9 +11,9 @@ given grid (the plant's: its steps end at start + k periods), so a tick runs jus
 end of its step rather than at an arbitrary phase of it.
 
 `adopt_policy`, called from another thread (the executor's, after the node applied its
-realtime options to it), gives the loop that thread's scheduling policy, priority and CPU
-affinity, so ``realtime_scope: thread`` covers the loop too (``process`` does already: the
-loop's thread exists when the options are applied to every thread).
+realtime options to it), gives the loop that thread's scheduling policy, priority (plus a
+boost) and CPU affinity, so ``realtime_scope: thread`` covers the loop too (``process``
+does already: the loop's thread exists when the options are applied to every thread).
 """
 
 import os
@@ -65,13 +65,24 @@ class DeadlineLoop:
         """
         self._origin = int(origin_ns)
 
-    def adopt_policy(self):
-        """Give the loop the calling thread's policy and affinity; return whether it took."""
+    def adopt_policy(self, boost=0):
+        """
+        Give the loop the calling thread's policy and affinity; return whether it took.
+
+        Under a realtime policy the loop gets ``boost`` priority levels more than the
+        calling thread (capped at the policy's maximum): SCHED_FIFO threads of one priority
+        never preempt each other, so the thread with the deadline is put above the ones
+        that serve it (the executor, the DDS threads).
+        """
         tid = self._thread.native_id
         if tid is None:
             return False
         try:
-            os.sched_setscheduler(tid, os.sched_getscheduler(0), os.sched_getparam(0))
+            policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+            if boost and policy in (os.SCHED_FIFO, os.SCHED_RR):
+                top = os.sched_get_priority_max(policy)
+                param = os.sched_param(min(param.sched_priority + boost, top))
+            os.sched_setscheduler(tid, policy, param)
             os.sched_setaffinity(tid, os.sched_getaffinity(0))
         except OSError:  # the loop ended, or no permission: it keeps its scheduling
             return False

@@ -1,7 +1,10 @@
 """The plant's deadline loop (`puma_fuzzy_ctc.nodes.ticker.DeadlineLoop`); no timing bounds."""
 
+import os
 import threading
 import time
+
+import pytest
 
 from puma_fuzzy_ctc.nodes.ticker import DeadlineLoop
 
@@ -119,3 +122,22 @@ def test_a_stall_resynchronises_onto_the_grid_not_onto_the_clock(monkeypatch):
     # after the stall (clock at 124.457 ms) the grid point just past runs at once, and the
     # next tick is on the grid again (not 1 ms after the clock)
     assert ticks[2] == 124_457_000 and ticks[3] == 125_000_300
+
+
+def test_adopt_policy_boosts_a_realtime_priority_by_the_given_levels():
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+    except OSError:
+        pytest.skip('SCHED_FIFO not permitted here (CI runs as root)')
+    try:
+        done = threading.Event()
+        loop = DeadlineLoop(1_000_000, lambda: done.wait(5.0)).start()
+        time.sleep(0.01)   # let the thread exist
+        assert loop.adopt_policy(boost=1)
+        tid = loop._thread.native_id
+        assert os.sched_getscheduler(tid) == os.SCHED_FIFO
+        assert os.sched_getparam(tid).sched_priority == 11
+        done.set()
+        loop.stop()
+    finally:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
