@@ -17,10 +17,12 @@ activates as soon as the condition holds. Clocks (``clock`` parameter):
   (a deadline is the end of a step); each tick takes the newest command from its
   subscription itself (no executor between the command and the tick, as ros2_control's
   update reads its command buffer), applies the latest command (zero-order hold) over the
-  step that is due and publishes the new state stamped with the step's time
-  on the 1 ms grid. A late tick (more than half a step after its deadline) integrates
-  every step that is due with that command and publishes each of their states (the record
-  has every step; none of them counts as fresh).
+  step that is due and publishes the new state stamped with the step's time on the 1 ms
+  grid. The tick thread runs one SCHED_FIFO level above the node's other threads, and the
+  process's switch interval is `SWITCH_INTERVAL_S`, so the executor's Python work holds a
+  woken tick back for about that at most. A late tick (more than half a step after its
+  deadline) integrates every step that is due with that command and publishes each of
+  their states (the record has every step; none of them counts as fresh).
 * ``lockstep``: publishes ``/clock``; advances one step only when the command computed for
   its last state arrives (commands name that state's stamp in their layout label), or when
   ``lockstep_timeout`` expires, which it counts.
@@ -66,6 +68,13 @@ _NS = 1_000_000_000
 #: Steps a late realtime tick integrates at most (50 ms); beyond, the simulation lags.
 _MAX_CATCH_UP = 50
 _RING_MASK = 255
+#: The interpreter's switch interval in a realtime plant (Python's default: 5 ms). The tick
+#: thread shares the interpreter lock with the executor's thread; when that thread runs
+#: Python (the diagnostics: 0.2 ms hot, 0.7 ms in the running loop), a woken tick waited
+#: up to 5 ms for the lock before the interpreter made the holder let go. 100 us: three
+#: alternating 10 s runs had 8, 1 and 0 late ticks against 10, 9 and 61 with 5 ms
+#: (docs/benchmarks.md).
+SWITCH_INTERVAL_S = 1e-4
 _OK = TransitionCallbackReturn.SUCCESS
 
 
@@ -153,6 +162,7 @@ class PlantNode(ManagedNode):
             self._entities.append((timer, self.create_timer(
                 min(c.lockstep_timeout / 4, 0.05), self._watchdog, clock=self._steady)))
         else:  # the tick on its own thread, absolute deadlines (nodes/ticker.py)
+            sys.setswitchinterval(SWITCH_INTERVAL_S)
             self._loop = DeadlineLoop(self._dt_ns, self._tick, 'plant_tick').start()
         self._publish_description(c.description_file)
         self.get_logger().info(
@@ -208,8 +218,8 @@ class PlantNode(ManagedNode):
         reason = self.start_condition()
         if reason is not None:
             return reason
-        if self._loop is not None:  # this thread's realtime options, for the tick's thread
-            self._loop.adopt_policy()
+        if self._loop is not None:  # this thread's realtime options, for the tick's thread,
+            self._loop.adopt_policy(boost=1)   # one level above the threads that serve it
         if not self.started:
             self.started = True
             self._t_start = time.perf_counter()
