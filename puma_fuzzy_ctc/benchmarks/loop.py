@@ -193,9 +193,11 @@ def _pair(duration, domain_id, priority=0, answers='taken'):
 
 def _ratios(pair, rt, lock, pair_callback):
     """
-    The issue's ratios: the realtime run against ``pair`` (answers taken in the timer, as
-    the plant's tick takes its commands), lockstep against ``pair_callback`` (answers in a
-    subscription callback, as the lockstep plant gets its commands).
+    Return the issue's ratios.
+
+    The realtime run against ``pair`` (answers taken in the timer, as the plant's tick
+    takes its commands), lockstep against ``pair_callback`` (answers in a subscription
+    callback, as the lockstep plant gets its commands).
     """
     def div(a, b):
         return a / b if b and b == b else float('nan')
