@@ -150,6 +150,11 @@ def test_two_namespaced_arms_run_side_by_side_without_cross_talk(tmp_path, domai
                                        for s, n in ((PLANT_STATUS, 'plant'),
                                                     (CONTROLLER_STATUS, 'controller'))),
                            30, procs, 'diagnostics of both arms')
+        # the controllers report at 1 Hz: the status first seen can predate their first
+        # cycle, so wait (bounded) for one sent since their loops run
+        watcher.spin_until(lambda: all(
+            int(watcher.diag[(CONTROLLER_STATUS, f'{ns}/controller')][1]['cycles']) > 0
+            for ns in ARMS), 30, procs, 'controller diagnostics with cycles')
         for ns in ARMS:
             hw, values = watcher.diag[(PLANT_STATUS, f'{ns}/plant')]
             assert hw == f'puma560_sim {ns}'
