@@ -85,7 +85,7 @@ def _publisher(duration, warmup, priority=0, answers='taken'):
     recording = [False]
     # the pair's fresh steps, as the plant counts them: this tick is on time (at most half
     # a period after its deadline) and the answer to the last state came before it
-    fresh = {'last_label': None, 'fresh': 0, 'steps': 0}
+    fresh = {'last_label': None, 'answered': False, 'fresh': 0, 'steps': 0}
     grid = [0]  # the timer's deadlines: grid + k periods (monotonic)
 
     def on_answer(reply, received=None):
@@ -98,7 +98,7 @@ def _publisher(duration, warmup, priority=0, answers='taken'):
         return label == fresh['last_label']
 
     def on_callback(reply):
-        fresh['answered'] = on_answer(reply) or fresh.get('answered', False)
+        fresh['answered'] = on_answer(reply) or fresh['answered']
 
     def on_timer():
         now = time.perf_counter_ns()
@@ -107,7 +107,7 @@ def _publisher(duration, warmup, priority=0, answers='taken'):
             answered = taken is not None and on_answer(taken[0],
                                                        taken[1]['received_timestamp'])
         else:
-            answered = fresh.get('answered', False)
+            answered = fresh['answered']
         fresh['answered'] = False
         if last[0] and recording[0]:
             period.append(now - last[0])

@@ -8,7 +8,7 @@ Helpers shared by the node shells, re-exported from their modules.
 here does model or control math.
 """
 
-from puma_fuzzy_ctc.nodes.convert import (diagnostic_array, hardware_id, key_values,
+from puma_fuzzy_ctc.nodes.convert import (diagnostic_array, hardware_id,
                                           reference_to_trajectory, stamp_ns,
                                           trajectory_to_reference)
 from puma_fuzzy_ctc.nodes.histogram import Histogram
@@ -19,5 +19,5 @@ from puma_fuzzy_ctc.nodes.throttle import Throttle
 
 __all__ = ['ConfiguredNode', 'StartupError', 'main_for', 'make_executor',
            'trajectory_qos', 'realtime_qos', 'latest_qos', 'latched_qos',
-           'reference_to_trajectory', 'trajectory_to_reference', 'Histogram', 'key_values',
+           'reference_to_trajectory', 'trajectory_to_reference', 'Histogram',
            'stamp_ns', 'diagnostic_array', 'hardware_id', 'Throttle']

@@ -7,7 +7,6 @@ and diagnostics (the one-status DiagnosticArray every node publishes on ``/diagn
 
 import numpy as np
 from builtin_interfaces.msg import Duration
-from diagnostic_msgs.msg import KeyValue
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from puma_fuzzy_ctc.control.reference import Reference
@@ -15,7 +14,7 @@ from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.nodes.cdr import encode_diagnostic_array
 from puma_fuzzy_ctc.wire import status_name
 
-__all__ = ['reference_to_trajectory', 'trajectory_to_reference', 'stamp_ns', 'key_values',
+__all__ = ['reference_to_trajectory', 'trajectory_to_reference', 'stamp_ns',
            'diagnostic_array', 'hardware_id']
 
 
@@ -99,12 +98,3 @@ def diagnostic_array(node, task, level, message, values, device, stamp):
     pairs += [(k, f'{v:.6g}' if isinstance(v, float) else str(v)) for k, v in values.items()]
     return encode_diagnostic_array(stamp, level, status_name(node.get_name(), task), message,
                                    hardware_id(node, device), pairs)
-
-
-def key_values(values):
-    """diagnostic_msgs/KeyValue list from a mapping (floats with 6 significant digits)."""
-    out = []
-    for k, v in values.items():
-        text = f'{v:.6g}' if isinstance(v, float) else str(v)
-        out.append(KeyValue(key=k, value=text))
-    return out
