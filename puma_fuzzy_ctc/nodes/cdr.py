@@ -97,9 +97,9 @@ def decode_joint_state(buf, max_names=None):
     The name list is decoded once per distinct byte block and the same list object is
     returned for every later message that carries the same names (a consumer that rebuilds
     an index map when the names change compares them cheaply). ``header.frame_id`` is
-    skipped. A message with more than ``max_names`` names is not read further: its view
-    has that many empty names and no values (the consumer refuses it by its size without
-    paying for the rest).
+    skipped. A message with more than ``max_names`` names is not read further: its view's
+    ``name`` is ``range(count)``, a placeholder of the right length, and it has no values
+    (the consumer refuses it by its size without paying for the rest).
     """
     try:
         _check_header(buf)
@@ -108,8 +108,8 @@ def decode_joint_state(buf, max_names=None):
         o = o + 1
         o += -o & 3
         (count,) = _U32.unpack_from(buf, 4 + o)
-        if max_names is not None and count > max_names:
-            return JointStateView(sec, nanosec, [''] * min(count, len(buf)), (), (), ())
+        if max_names is not None and count > max_names:  # names: a placeholder of their count
+            return JointStateView(sec, nanosec, range(count), (), (), ())
         first = o
         o += 4
         for _ in range(count):

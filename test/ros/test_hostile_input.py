@@ -114,6 +114,24 @@ def test_nonfinite_output_is_never_sent_and_bad_trajectories_are_refused(control
     assert max(abs(a - b) for a, b in zip(first, last)) < 1e-6, (first, last)
 
 
+def test_malformed_state_bytes_are_counted_and_the_loop_goes_on(controller):
+    """States whose bytes are not a JointState are refused by reason; good ones answered."""
+    from rclpy.serialization import serialize_message
+    proc, probe = controller
+    alive = _alive(proc)
+    good = serialize_message(probe.state(probe.now_ns(), (0.0, -0.1, 0.2)))
+    for raw in (b'\x00\x01\x00\x00\x01', good[:30], b'\x00\x00\x00\x00' + good[4:]):
+        probe.state_pub.publish(raw)     # bytes go out as they are (truncated, big-endian)
+        probe.spin(0.005)
+    probe.wait_for(lambda: probe.figure(CONTROLLER_STATUS, 'rejected_malformed') not in
+                   ('nan', '0'), 10, alive, 'malformed states counted')
+    n = len(probe.commands)
+    stamps = _good(probe, 20)
+    probe.wait_for(lambda: _answered(probe, stamps), 10, alive, 'good states answered')
+    assert proc.poll() is None and len(probe.commands) > n
+    assert int(probe.figure(CONTROLLER_STATUS, 'rejected_malformed')) >= 1
+
+
 def test_one_future_stamped_state_leaves_no_control_gap(controller):
     """Item 4: one state stamped 0.4 s ahead, inside max_state_age, between good states."""
     proc, probe = controller

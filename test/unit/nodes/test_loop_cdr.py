@@ -138,6 +138,9 @@ def test_a_state_with_too_many_names_is_not_read_past_its_count():
     msg = _joint_state(rng, [f'j{k}' for k in range(300)], (300, 300, 300))
     view = cdr.decode_joint_state(serialize_message(msg), max_names=256)
     assert len(view.name) == 300 and view.position == view.velocity == view.effort == ()
+    garbage = bytearray(serialize_message(msg))
+    garbage[20:24] = (2**32 - 1).to_bytes(4, 'little')   # the name count: 4 294 967 295
+    assert len(cdr.decode_joint_state(bytes(garbage), max_names=256).name) == 2**32 - 1
     full = cdr.decode_joint_state(serialize_message(msg), max_names=300)
     assert full.name == list(msg.name) and list(full.position) == list(msg.position)
 
