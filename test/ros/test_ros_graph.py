@@ -193,6 +193,36 @@ class _Client:
         rclpy.try_shutdown(context=self.ctx)
 
 
+def test_reference_node_takes_no_clock_under_sim_time(tmp_path, domain_id, procs,
+                                                      monkeypatch):
+    """Under ``use_sim_time`` the reference node takes no ``/clock``; the controller does."""
+    sim = {'use_sim_time': True}
+    graph = Graph([NodeSpec('reference', executable_command('reference'), sim),
+                   NodeSpec('controller', executable_command('controller'), sim)],
+                  domain_id, tmp_path)
+    procs.append(graph)
+    graph.start()
+    client = _Client(domain_id, monkeypatch)
+
+    def nodes(topic, kind):
+        infos = getattr(client.node, f'get_{kind}_info_by_topic')(topic)
+        return {i.node_name for i in infos}
+
+    try:
+        # the reference's /clock subscription, if any, is created before its publisher
+        end = time.monotonic() + 60
+        while not ('reference' in nodes('/reference/trajectory', 'publishers')
+                   and 'controller' in nodes('/clock', 'subscriptions')):
+            graph.check_alive()
+            assert time.monotonic() < end, 'reference or controller endpoints never seen'
+            client.executor.spin_once(timeout_sec=0.1)
+        assert nodes('/clock', 'subscriptions') == {'controller'}
+    finally:
+        client.close()
+    graph.stop()
+    assert 'use_sim_time turned off' in (tmp_path / 'reference.log').read_text()
+
+
 def test_runtime_mode_change_applied_and_invalid_refused(tmp_path, domain_id, procs,
                                                          monkeypatch):
     from diagnostic_msgs.msg import DiagnosticArray
