@@ -12,7 +12,11 @@ One benchmark run measures, on the same machine under the same load:
   (`puma_fuzzy_ctc.benchmarks.loop_record`);
 * a lockstep run (one step per round trip);
 * optionally (``--load N``) the same realtime runs and the pair again with N busy-looping
-  processes beside them (reported, not gated).
+  processes beside them (reported, not gated);
+* optionally (``--idle-spin N``) the default run and the FIFO pair again with N busy loops
+  under SCHED_IDLE, which run only when nothing else wants a CPU: they keep the (virtual)
+  CPUs from halting, so a wake-up does not wait for an idle CPU to come back (what
+  ``idle=poll`` does in a kernel; reported, not gated; docs/benchmarks.md).
 
 It reports issue 12's ratios: plant CPU per simulated second / the bare publisher's,
 controller CPU / the bare echo's, controller round trip p50 / the pair's, lockstep step
@@ -78,14 +82,22 @@ def _load():
 
 
 class _Background:
-    """``n`` busy-looping Python processes (normal priority) while the block runs."""
+    """
+    ``n`` busy-looping Python processes while the block runs.
 
-    def __init__(self, n):
-        self.n, self.procs = n, []
+    Normal priority, or with ``idle`` SCHED_IDLE: they then get a CPU only when no other
+    thread wants it (set before the block starts).
+    """
+
+    def __init__(self, n, idle=False):
+        self.n, self.idle, self.procs = n, idle, []
 
     def __enter__(self):
         for _ in range(self.n):
-            self.procs.append(subprocess.Popen([sys.executable, '-c', 'while True: pass']))
+            proc = subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+            self.procs.append(proc)
+            if self.idle:
+                os.sched_setscheduler(proc.pid, os.SCHED_IDLE, os.sched_param(0))
         return self
 
     def __exit__(self, *exc):
@@ -230,6 +242,7 @@ def run(args):
     pair_s = float(getattr(args, 'pair_duration', None) or min(duration, 10.0))
     lock_s = float(getattr(args, 'lockstep_duration', None) or min(duration, 5.0))
     load_n = int(getattr(args, 'load', 0) or 0)
+    spin_n = int(getattr(args, 'idle_spin', 0) or 0)
     priority = int(getattr(args, 'priority', 50))
     echo = bool(getattr(args, 'echo', False))
     info = machine()
@@ -252,6 +265,12 @@ def run(args):
                     tmp, duration, None, priority, 'default_loaded', echo)
                 runs['realtime_no_priority_loaded'] = _realtime(
                     tmp, duration, None, 0, 'normal_loaded', echo)
+        if spin_n:
+            with _Background(spin_n, idle=True):
+                if priority > 0:
+                    runs['pair_fifo_idle_spin'] = _pair(pair_s, pair_dom, priority)
+                runs['realtime_default_idle_spin'] = _realtime(
+                    tmp, duration, None, priority, 'default_idle_spin', echo)
     callback = runs['pair_callback']
     ratios = {'quiet': _ratios(runs['pair'], runs['realtime_no_priority'], runs['lockstep'],
                                callback)}
@@ -278,6 +297,7 @@ def run(args):
             'runs': runs,
             'settings': {'realtime_duration_s': duration, 'pair_duration_s': pair_s,
                          'lockstep_duration_s': lock_s, 'background_load_processes': load_n,
+                         'idle_spin_processes': spin_n,
                          'thread_priority_default_run': priority, 'mode': 'lyapunov',
                          'scenario_realtime': 'ramp', 'scenario_lockstep': 'step',
                          'recorder': True, 'echo': echo, 'loadavg_1min_at_end': _load()}}
@@ -300,7 +320,8 @@ def markdown(res):
     for key in keys:
         cells = ' | '.join(_cell(res['runs'][g].get(key, '')) for g in graph)
         lines.append(f'| {key} | {cells} | {_unit(key)} |')
-    for name in ('pair', 'pair_fifo', 'pair_callback', 'pair_loaded', 'lockstep'):
+    for name in ('pair', 'pair_fifo', 'pair_callback', 'pair_loaded', 'pair_fifo_idle_spin',
+                 'lockstep'):
         if name in res['runs']:
             items = res['runs'][name].items()
             lines += ['', f'{name}: ' + ', '.join(f'{k} {_cell(v)}' for k, v in items)]
@@ -348,6 +369,9 @@ def main(argv=None):
                         help='the lockstep run, simulated s (default 5)')
     parser.add_argument('--load', type=int, default=0,
                         help='also run with this many busy-looping processes (default 0)')
+    parser.add_argument('--idle-spin', type=int, default=0,
+                        help='also run the default run and the FIFO pair with this many '
+                             'SCHED_IDLE busy loops (default 0)')
     parser.add_argument('--priority', type=int, default=50,
                         help="thread_priority of the default run (default 50, the nodes')")
     parser.add_argument('--echo', action='store_true',
@@ -356,6 +380,9 @@ def main(argv=None):
     parser.add_argument('--out', default='', help='write the Markdown tables here')
     parser.add_argument('--json', default='', help='write every figure as JSON here')
     args = parser.parse_args(argv)
+    for flag, value in (('--load', args.load), ('--idle-spin', args.idle_spin)):
+        if not 0 <= value <= 64:
+            parser.error(f'{flag} must be within 0..64 processes; got {value}')
     if not 0 <= args.priority <= 99:
         parser.error(f'--priority must be within 0..99 (SCHED_FIFO); got {args.priority}')
     from puma_fuzzy_ctc.cli.bench import check_output_file

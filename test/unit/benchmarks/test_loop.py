@@ -1,5 +1,8 @@
 """``python -m puma_fuzzy_ctc.benchmarks.loop``: its arguments and targets, no ROS process."""
 
+import os
+import time
+
 import pytest
 
 from puma_fuzzy_ctc.benchmarks import loop
@@ -12,6 +15,8 @@ def _no_run(args):
 @pytest.mark.parametrize('argv, needle', [
     (['--priority', '150'], '--priority must be within 0..99'),
     (['--priority', '-1'], '--priority must be within 0..99'),
+    (['--idle-spin', '-2'], '--idle-spin must be within 0..64'),
+    (['--load', '1000'], '--load must be within 0..64'),
     (['--out', '/proc/self/loop.md'], 'not writable'),
     (['--json', '/proc/self/loop.json'], 'not writable'),
 ])
@@ -31,3 +36,17 @@ def test_bad_arguments_fail_before_any_run(monkeypatch, capsys, argv, needle):
 ])
 def test_target_met(value, target, sense, met):
     assert loop.target_met(value, target, sense) is met
+
+
+@pytest.mark.parametrize('idle, policy', [(False, os.SCHED_OTHER), (True, os.SCHED_IDLE)])
+def test_background_loops_run_under_the_policy_asked_and_stop(idle, policy):
+    with loop._Background(2, idle=idle) as bg:
+        pids = [p.pid for p in bg.procs]
+        assert len(pids) == 2
+        assert [os.sched_getscheduler(pid) for pid in pids] == [policy, policy]
+        time.sleep(0.2)
+        assert all(p.poll() is None for p in bg.procs)
+    assert not bg.procs
+    for pid in pids:
+        with pytest.raises(ProcessLookupError):
+            os.sched_getscheduler(pid)
