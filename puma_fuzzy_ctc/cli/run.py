@@ -85,6 +85,29 @@ def fresh_path(path):
     return path.parent / f'{path.name}-{k}'
 
 
+def missing_states_warning(in_bag, steps, clock, thread_priority):
+    """
+    Return a warning if the bag holds fewer states than the plant published, else None.
+
+    ``steps`` is the plant's reported step count (a number or its text; None: unknown); the
+    plant publishes its initial state and one per step.
+    """
+    try:
+        published = int(float(steps)) + 1
+    except (TypeError, ValueError):
+        return None
+    if in_bag >= published:
+        return None
+    if clock == 'lockstep' and thread_priority:
+        why = ('lockstep under --thread-priority outruns the recorder (normal scheduling): '
+               'leave the option out for a complete bag (docs/ros.md)')
+    else:
+        why = ("the recorder fell behind; its losses per topic are in the bag's "
+               'custom_data (docs/bags.md)')
+    return (f'the bag has {in_bag} of the {published} states the plant published '
+            f'({published - in_bag} missing): {why}')
+
+
 def _run(args):
     from pathlib import Path
 
@@ -146,13 +169,21 @@ def _run(args):
         ('overshoot', 'settling_time') if scenario.kind == 'step' else ())
     print(format_metrics_table({label: met}, metrics=names))
     plant = outcome.diagnostics.get(PLANT_STATUS, {})
+    # a lockstep step always waits for its command: the fresh share is a realtime figure
+    timing = (f'lockstep timeouts {plant.get("lockstep_timeouts", "?")}'
+              if args.clock == 'lockstep' else
+              f'fresh share {plant.get("fresh_share", "?")}, late ticks '
+              f'{plant.get("overruns", "?")}')
     print(f'states {run.t.size}, commands {run.commands.shape[0]}, simulated '
           f'{outcome.sim_time:.3f} s in {outcome.wall_time:.2f} s wall; plant: '
-          f'holds {plant.get("holds", "?")}, fresh share {plant.get("fresh_share", "?")}, '
-          f'lockstep timeouts {plant.get("lockstep_timeouts", "?")}; scheduling '
+          f'holds {plant.get("holds", "?")}, {timing}; scheduling '
           f'{plant.get("realtime", "?")}')
     for w in run.warnings:
         print(f'warning: {w}')
+    short = missing_states_warning(run.t.size, plant.get('steps'), args.clock,
+                                   args.thread_priority)
+    if short:
+        print(f'warning: {short}')
     png = bag.parent / f'{bag.name}.png'
     _plot(png, run, q_ref, f'{scenario.name}: {label}, ROS graph')
     print(f'bag: {bag}\nplot: {png}\nlogs: {outcome.log_dir}')

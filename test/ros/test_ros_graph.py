@@ -279,15 +279,26 @@ def test_runtime_mode_change_applied_and_invalid_refused(tmp_path, domain_id, pr
     assert 'mode changed: lyapunov -> pd' in log
 
 
-def test_run_command_writes_bag_table_and_plot_and_never_overwrites(tmp_path, domain_id):
+def test_run_command_writes_bag_table_and_plot_and_never_overwrites(
+        tmp_path, domain_id, monkeypatch, capsys):
     """``puma-fuzzy-ctc run`` end to end (lockstep, 0.5 s); a second name is fresh."""
+    from puma_fuzzy_ctc.cli import run as run_cli
     from puma_fuzzy_ctc.cli.main import main
     from puma_fuzzy_ctc.cli.run import fresh_path
 
+    checked = []
+    check = run_cli.missing_states_warning
+    monkeypatch.setattr(run_cli, 'missing_states_warning',
+                        lambda *a: checked.append(a) or check(*a))
     out = tmp_path / 'out'
     argv = ['run', '--mode', 'pd', '--scenario', 'step', '--duration', '0.5', '--out',
             str(out), '--clock', 'lockstep', '--domain-id', str(domain_id)]
     assert main(argv) == 0
+    # the bag's states were set against the plant's own step count: all 501 are there
+    assert [(n, int(float(steps))) for n, steps, *_ in checked] == [(501, 500)]
+    printed = capsys.readouterr().out
+    assert 'states the plant published' not in printed
+    assert 'lockstep timeouts 0;' in printed and 'fresh share' not in printed
     bag = out / 'step_pd_lockstep'
     assert (bag / 'metadata.yaml').is_file() and list(bag.glob('*.mcap'))
     assert (out / 'step_pd_lockstep.png').stat().st_size > 0

@@ -146,3 +146,25 @@ def test_bench_json_path_is_checked_before_any_suite(monkeypatch, capsys, path, 
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0] and '--json' in err[0]
     assert ran == []
+
+
+@pytest.mark.parametrize('in_bag, steps, clock, priority, needles', [
+    (4023, '10000', 'lockstep', 50, ['4023 of the 10001 states', '5978 missing',
+                                     'leave the option out']),
+    (4023, 10000, 'lockstep', None, ['4023 of the 10001', 'recorder fell behind']),
+    (29990, 30000.0, 'realtime', 50, ['11 missing', 'custom_data']),
+])
+def test_run_warns_when_the_bag_lacks_published_states(in_bag, steps, clock, priority,
+                                                       needles):
+    from puma_fuzzy_ctc.cli.run import missing_states_warning
+    text = missing_states_warning(in_bag, steps, clock, priority)
+    assert text is not None and '\n' not in text
+    for needle in needles:
+        assert needle in text
+
+
+@pytest.mark.parametrize('in_bag, steps', [(10001, '10000'), (10001, 10000), (5, None),
+                                           (5, '?')])
+def test_run_is_silent_when_the_bag_is_complete_or_the_count_unknown(in_bag, steps):
+    from puma_fuzzy_ctc.cli.run import missing_states_warning
+    assert missing_states_warning(in_bag, steps, 'lockstep', 50) is None
