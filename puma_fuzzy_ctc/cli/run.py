@@ -116,6 +116,7 @@ def _run(args):
     from puma_fuzzy_ctc.bags import read_run
     from puma_fuzzy_ctc.graph.domain import check_namespace, requested_domain
     from puma_fuzzy_ctc.graph.launcher import LaunchError, check_writable, remove_bag, run_graph
+    from puma_fuzzy_ctc.graph.params_file import check_params_file
     from puma_fuzzy_ctc.evaluation.metrics import format_metrics_table, tracking_metrics
     from puma_fuzzy_ctc.control.reference import load_scenario
 
@@ -129,6 +130,8 @@ def _run(args):
     out = Path(args.out)
     try:
         check_writable(out)  # before any process starts or anything is printed
+        if args.params_file:
+            check_params_file(args.params_file)
     except LaunchError as exc:
         raise UserError(str(exc)) from None
     bag = out / (args.name or bag_name(scenario.name, args.mode, args.clock))

@@ -19,6 +19,7 @@ import yaml
 from puma_fuzzy_ctc.errors import LaunchError
 from puma_fuzzy_ctc.graph.domain import check_namespace, claim_domain, free_domain_id
 from puma_fuzzy_ctc.graph.monitor import GraphMonitor
+from puma_fuzzy_ctc.graph.params_file import check_params_file
 from puma_fuzzy_ctc.graph.processes import (busy_seconds, check_writable, cpu_seconds,
                                             executable_command, remove_bag, ros_environment,
                                             set_fifo_priority, spawn, stop_process,
@@ -288,7 +289,9 @@ def run_graph(bag, mode, scenario, duration, clock='realtime', *, domain_id=None
     """
     bag = Path(bag)
     log_dir = Path(log_dir) if log_dir else bag.parent / f'{bag.name}.logs'
-    # before any process starts: a run that cannot write its bag or logs fails at once
+    # before any process starts: a params file rcl would stumble on or partly ignore, and
+    # a run that cannot write its bag or logs, fail at once
+    check_params_file(params_file or config_path('puma_fuzzy_ctc.yaml'))
     check_writable(bag.parent)
     check_writable(log_dir)
     specs = _specs(bag, mode, scenario, duration, clock, record, extra_nodes,

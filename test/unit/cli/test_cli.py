@@ -93,6 +93,7 @@ def test_compare_uncertain_draw_is_reproducible_from_its_seed(tmp_path):
     (['compare', '--gains', '/nonexistent/gains.yaml'], 'does not exist'),
     (['bench', 'nosuchsuite'], "unknown benchmark suite 'nosuchsuite'"),
     (['run', '--thread-priority', '100'], '--thread-priority must be within 0..99'),
+    (['run', '--params-file', '/nonexistent/p.yaml'], 'No such file or directory'),
 ])
 def test_user_errors_are_one_line_without_traceback(args, needle, tmp_path):
     res = (_cli(*args, '--out', str(tmp_path)) if args[0] in ('compare', 'run')
@@ -168,3 +169,14 @@ def test_run_warns_when_the_bag_lacks_published_states(in_bag, steps, clock, pri
 def test_run_is_silent_when_the_bag_is_complete_or_the_count_unknown(in_bag, steps):
     from puma_fuzzy_ctc.cli.run import missing_states_warning
     assert missing_states_warning(in_bag, steps, 'lockstep', 50) is None
+
+
+def test_run_refuses_a_misspelt_params_file_name_before_any_process(tmp_path):
+    params = tmp_path / 'p.yaml'
+    params.write_text('/**/controller:\n  ros__parameters:\n    gains_pd_kp: [1.0, 2.0, 3.0]\n')
+    res = _cli('run', '--params-file', str(params), '--out', str(tmp_path / 'out'))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "did you mean 'gains.pd.kp'?" in lines[0], res.stderr
+    assert 'running' not in res.stdout  # refused before the run began
+    assert not (tmp_path / 'out').exists() or not any((tmp_path / 'out').iterdir())
