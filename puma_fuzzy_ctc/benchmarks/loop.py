@@ -1,7 +1,10 @@
 """
 ``puma-fuzzy-ctc bench loop``: the ROS 2 control loop at 1 kHz, beside a bare rclpy pair.
 
-One benchmark run measures, on the same machine under the same load:
+One benchmark run measures, on the same machine under the same load (each run gives the
+load average at its start and ``cpu_steal_share``, the percent of CPU time the hypervisor
+gave to other guests while it ran, from ``/proc/stat``: what a virtual machine's figures
+cannot be read without):
 
 * the bare pair (`puma_fuzzy_ctc.benchmarks.bare_pair`): what a 1 kHz publisher and an echo
   cost when they do nothing but talk;
@@ -74,6 +77,38 @@ def machine():
             'python': platform.python_version(), 'loadavg_1min_at_start': _load()}
 
 
+def cpu_times():
+    """Return (steal, total) CPU time of all CPUs since boot, in clock ticks, or None."""
+    try:
+        with open('/proc/stat') as f:
+            fields = f.readline().split()
+    except OSError:
+        return None
+    if fields[:1] != ['cpu'] or len(fields) < 9:
+        return None
+    # user nice system idle iowait irq softirq steal (guest time is inside user and nice)
+    ticks = [int(x) for x in fields[1:9]]
+    return ticks[7], sum(ticks)
+
+
+def steal_share(before, after):
+    """Percent of the CPU time between two `cpu_times` the hypervisor gave to others."""
+    if before is None or after is None or after[1] <= before[1]:
+        return float('nan')
+    return 100.0 * (after[0] - before[0]) / (after[1] - before[1])
+
+
+class _Steal:
+    """The steal share while the block runs (``.share``, %)."""
+
+    def __enter__(self):
+        self.share, self._t0 = float('nan'), cpu_times()
+        return self
+
+    def __exit__(self, *exc):
+        self.share = round(steal_share(self._t0, cpu_times()), 3)
+
+
 def _load():
     try:
         return round(os.getloadavg()[0], 2)
@@ -127,16 +162,18 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
                           {'executor': 'events'}, subscribes_states=True)]
         plant_parameters = {'probe_topic': ECHO_TOPIC}
     load0 = _load()
-    out = _retry(lambda attempt: run_graph(
-        Path(tmp) / f'rt_{tag}_{attempt}', 'lyapunov', scenario, duration, 'realtime',
-        domain_id=domain_id, extra_nodes=extra, fifo_priority=priority,
-        plant_parameters=plant_parameters))
+    with _Steal() as steal:
+        out = _retry(lambda attempt: run_graph(
+            Path(tmp) / f'rt_{tag}_{attempt}', 'lyapunov', scenario, duration, 'realtime',
+            domain_id=domain_id, extra_nodes=extra, fifo_priority=priority,
+            plant_parameters=plant_parameters))
     plant = out.diagnostics.get(PLANT_STATUS, {})
     ctrl = out.diagnostics.get(CONTROLLER_STATUS, {})
     sim = _f(plant, 'sim_time_s')
     per_sim = out.wall_time / sim if sim else float('nan')
     fig = {
         'loadavg_1min': load0,
+        'cpu_steal_share': steal.share,
         'realtime': plant.get('realtime', ''),
         'fresh_share': 100.0 * _f(plant, 'fresh_share'),
         'fresh_by_deadline_share': 100.0 * _f(plant, 'fresh_by_deadline_share'),
@@ -181,12 +218,13 @@ def _lockstep(tmp, duration, domain_id):
     from puma_fuzzy_ctc.graph.launcher import run_graph
     scenario = load_scenario('step', duration=duration)
     load0 = _load()
-    out = _retry(lambda attempt: run_graph(Path(tmp) / f'lockstep_{attempt}', 'lyapunov',
-                                           scenario, duration, 'lockstep',
-                                           domain_id=domain_id))
+    with _Steal() as steal:
+        out = _retry(lambda attempt: run_graph(Path(tmp) / f'lockstep_{attempt}', 'lyapunov',
+                                               scenario, duration, 'lockstep',
+                                               domain_id=domain_id))
     plant = out.diagnostics.get(PLANT_STATUS, {})
     wall = _f(plant, 'wall_time_s')
-    return {'loadavg_1min': load0,
+    return {'loadavg_1min': load0, 'cpu_steal_share': steal.share,
             'lockstep_sim_s_per_wall_s': _f(plant, 'sim_time_s') / wall if wall else
             float('nan'),
             'lockstep_step_p50': _f(plant, 'lockstep_step_p50_ms'),
@@ -199,8 +237,9 @@ def _lockstep(tmp, duration, domain_id):
 def _pair(duration, domain_id, priority=0, answers='taken'):
     from puma_fuzzy_ctc.benchmarks.bare_pair import run_pair
     load0 = _load()
-    return {'loadavg_1min': load0, **run_pair(duration, domain_id=domain_id,
-                                              priority=priority, answers=answers)}
+    with _Steal() as steal:
+        figures = run_pair(duration, domain_id=domain_id, priority=priority, answers=answers)
+    return {'loadavg_1min': load0, 'cpu_steal_share': steal.share, **figures}
 
 
 def _ratios(pair, rt, lock, pair_callback):
@@ -341,7 +380,8 @@ def markdown(res):
 
 _UNITS = {'fresh_share': '%', 'fresh_by_deadline_share': '%', 'bag_fresh_share': '%',
           'bag_fresh_share_strict': '%',
-          'wall_s': 's', 'sim_s': 's', 'loadavg_1min': ''}
+          'wall_s': 's', 'sim_s': 's', 'loadavg_1min': '',
+          'cpu_steal_share': '% of CPU time'}
 
 
 def _unit(key):

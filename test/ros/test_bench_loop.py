@@ -25,7 +25,8 @@ def test_bench_loop_reports_the_issue_figures():
     for name in ('realtime_default', 'realtime_no_priority'):
         run = res['runs'][name]
         for key in ('stamp_gaps', 'bag_fresh_share', 'fresh_share', 'plant_steps',
-                    'cpu_per_sim_s_plant', 'cpu_per_sim_s_controller', 'loadavg_1min'):
+                    'cpu_per_sim_s_plant', 'cpu_per_sim_s_controller', 'loadavg_1min',
+                    'cpu_steal_share'):
             assert key in run, (name, key)
         assert run['plant_steps'] == 2000  # the run's duration, stepped to the end
         assert 0.0 <= run['bag_fresh_share'] <= 100.0
@@ -43,5 +44,7 @@ def test_bench_loop_reports_the_issue_figures():
     assert res['ratios']['quiet']['lockstep_step_p50_over_bare_rtt_p50'] == (
         res['runs']['lockstep']['lockstep_step_p50'] / res['runs']['pair_callback']['rtt_p50_ms'])
     assert res['runs']['lockstep']['lockstep_step_p50'] > 0
+    for name in ('pair', 'pair_fifo', 'pair_callback', 'lockstep', 'realtime_default'):
+        assert 0.0 <= res['runs'][name]['cpu_steal_share'] <= 100.0, name  # from /proc/stat
     assert set(res['targets']) == set(loop.TARGETS) | set(loop.RATIO_TARGETS)
     assert 'Machine:' in loop.markdown(res)

@@ -1,5 +1,6 @@
 """``python -m puma_fuzzy_ctc.benchmarks.loop``: its arguments and targets, no ROS process."""
 
+import math
 import os
 import time
 
@@ -50,3 +51,20 @@ def test_background_loops_run_under_the_policy_asked_and_stop(idle, policy):
     for pid in pids:
         with pytest.raises(ProcessLookupError):
             os.sched_getscheduler(pid)
+
+
+def test_steal_share_is_the_stolen_part_of_the_cpu_time_between_two_readings():
+    assert loop.steal_share((10, 1000), (30, 1400)) == 5.0
+    assert math.isnan(loop.steal_share(None, (30, 1400)))
+    assert math.isnan(loop.steal_share((10, 1000), (10, 1000)))  # no time passed
+
+
+def test_cpu_times_reads_proc_stat():
+    with open('/proc/stat') as f:
+        first = f.readline().split()
+    steal, total = loop.cpu_times()
+    assert steal >= int(first[8]) and total >= sum(int(x) for x in first[1:9])
+    time.sleep(0.05)
+    later = loop.cpu_times()
+    assert later[1] >= total and later[0] >= steal
+    assert 0.0 <= loop.steal_share((steal, total - 1), later) <= 100.0
