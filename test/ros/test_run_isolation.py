@@ -181,8 +181,16 @@ _INTRUDER = '''
 import sys, time, rclpy
 rclpy.init()
 node = rclpy.create_node(sys.argv[1] if len(sys.argv) > 1 else 'intruder')
+print('ready', flush=True)
 time.sleep(60)
 '''
+
+
+def _wait_ready(proc, timeout=30.0):
+    """Wait (bounded) until an `_INTRUDER` process has created its node."""
+    import select
+    ready, _, _ = select.select([proc.stdout], [], [], timeout)
+    assert ready and proc.stdout.readline().strip() == 'ready', 'the intruder did not start'
 
 
 def test_a_graph_that_joins_during_the_run_stops_it(tmp_path, domain_id):
@@ -229,10 +237,11 @@ def test_a_graph_the_probe_missed_is_refused_before_any_service_call(tmp_path, d
     from puma_fuzzy_ctc.graph.launcher import ros_environment
     monkeypatch.setattr(launcher.Graph, 'other_graph', lambda self, window=0.0: [])
     other = subprocess.Popen([sys.executable, '-c', _INTRUDER, 'controller'],
-                             env=ros_environment(domain_id), stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL, start_new_session=True)
+                             env=ros_environment(domain_id), stdout=subprocess.PIPE,
+                             stderr=subprocess.DEVNULL, start_new_session=True, text=True)
     try:
-        time.sleep(1.0)
+        # the intruder is there before the run starts (its start took over 1 s in CI)
+        _wait_ready(other)
         with pytest.raises(LaunchError) as err:
             run_graph(tmp_path / 'bag', 'pd', load_scenario('step'), 2.0,
                       domain_id=domain_id)
