@@ -193,6 +193,35 @@ class _Client:
         rclpy.try_shutdown(context=self.ctx)
 
 
+def test_params_file_check_knows_exactly_the_parameters_each_node_declares(
+        tmp_path, domain_id, procs, monkeypatch):
+    """The names `check_params_file` accepts are those the running nodes list, no more."""
+    from rcl_interfaces.srv import ListParameters
+    from puma_fuzzy_ctc.graph.params_file import node_parameters
+    names = ('plant', 'controller', 'reference', 'recorder')
+    graph = Graph([NodeSpec(n, executable_command(n),
+                            {'output': str(tmp_path / 'bag')} if n == 'recorder' else {})
+                   for n in names], domain_id, tmp_path)
+    procs.append(graph)
+    graph.start()
+    client = _Client(domain_id, monkeypatch)
+    declared = {}
+    try:
+        for name in names:
+            cli = client.node.create_client(ListParameters, f'/{name}/list_parameters')
+            end = time.monotonic() + 60
+            while not cli.service_is_ready():
+                graph.check_alive()
+                assert time.monotonic() < end, f'{name} parameter services did not appear'
+                client.executor.spin_once(timeout_sec=0.1)
+            res = client.wait(cli.call_async(ListParameters.Request(depth=0)), 10)
+            declared[name] = set(res.result.names)
+    finally:
+        client.close()
+    graph.stop()
+    assert declared == node_parameters()
+
+
 def test_reference_node_takes_no_clock_under_sim_time(tmp_path, domain_id, procs,
                                                       monkeypatch):
     """Under ``use_sim_time`` the reference node takes no ``/clock``; the controller does."""
