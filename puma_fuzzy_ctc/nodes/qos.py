@@ -11,7 +11,10 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = ['trajectory_qos', 'realtime_qos', 'latest_qos', 'latched_qos',
-           'AdaptiveSubscription', 'PolledSubscription']
+           'AdaptiveSubscription', 'PolledSubscription', 'WRITER_DEPTH']
+
+#: History depth of the 1 kHz writers (`realtime_qos`).
+WRITER_DEPTH = 100
 
 
 def trajectory_qos():
@@ -30,13 +33,16 @@ def realtime_qos():
     """
     Return the QoS of the 1 kHz publishers (states, commands, /clock).
 
-    Reliable, keep last 1000. Reliable matches ros2_control's subscribers (and the default
-    of every ros2 tool). The writer keeps 1000 samples (1 s, about 200 kB) so that a
-    recorder stalled for a moment still receives every message: with 10 or 100 the recorder
-    lost messages in lockstep runs on a loaded machine. Subscribers in the loop use
-    `latest_qos` instead.
+    Reliable, keep last `WRITER_DEPTH`. Reliable matches ros2_control's subscribers (and
+    the default of every ros2 tool). The writer keeps 100 samples (0.1 s at 1 kHz) for a
+    recorder that falls behind for a moment. It was 1000 until issue 12's fourth round:
+    Fast DDS then did work in proportion to the history whenever a reader's
+    acknowledgement came, under the writer's lock, and the plant's tick waited up to a
+    millisecond in ``publish`` about twice a second (docs/benchmarks.md). With 100 the
+    recorder kept every state and command in loaded realtime and lockstep runs, as with
+    1000. Subscribers in the loop use `latest_qos` instead.
     """
-    return QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+    return QoSProfile(depth=WRITER_DEPTH, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 
