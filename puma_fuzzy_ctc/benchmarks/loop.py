@@ -185,6 +185,8 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
         'plant_period_p50': _f(plant, 'period_p50_ms'),
         'plant_period_p99': _f(plant, 'period_p99_ms'),
         'plant_period_max': _f(plant, 'period_max_ms'),
+        'plant_publish_p99': _f(plant, 'publish_p99_ms'),
+        'plant_publish_max': _f(plant, 'publish_max_ms'),
         'controller_compute_p99': _f(ctrl, 'compute_p99_us'),
         'controller_compute_cpu_p99': _f(ctrl, 'compute_cpu_p99_us'),
         'rtt_controller_p50': _f(plant, 'rtt_p50_ms'),

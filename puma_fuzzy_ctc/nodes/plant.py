@@ -98,7 +98,9 @@ class PlantNode(ManagedNode):
         self.h = {'period': Histogram(10_000, 20_000), 'command_age': Histogram(10_000, 20_000),
                   'rtt': Histogram(10_000, 20_000), 'probe_rtt': Histogram(10_000, 20_000),
                   'lockstep_wait': Histogram(10_000, 100_000),
-                  'lockstep_step': Histogram(10_000, 100_000)}
+                  'lockstep_step': Histogram(10_000, 100_000),
+                  # the state's publish call: where the middleware can hold the tick
+                  'publish': Histogram(10_000, 2_000)}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._ros_clock = self.get_clock()
         # diagnostics in every lifecycle state (they report it)
@@ -364,7 +366,9 @@ class PlantNode(ManagedNode):
             k = self.n['cycles'] & _RING_MASK
             self._ring_stamp[k] = stamp
             self._ring_pub[k] = time.time_ns()  # the clock of DDS's receive times
+        t0 = time.perf_counter_ns()
         self._pub.publish(data)
+        self.h['publish'].add(time.perf_counter_ns() - t0)
 
     def _parse(self, raw):
         """Return (3 torques, the stamp its label names or None) of a command's bytes."""

@@ -29,6 +29,8 @@ def test_bench_loop_reports_the_issue_figures():
                     'cpu_steal_share'):
             assert key in run, (name, key)
         assert run['plant_steps'] == 2000  # the run's duration, stepped to the end
+        # the time the tick spent in the state's publish call: measured on every state
+        assert 0.0 < run['plant_publish_p99'] <= run['plant_publish_max'] + 0.01
         assert 0.0 <= run['bag_fresh_share'] <= 100.0
     assert res['runs']['realtime_no_priority']['realtime'].startswith('SCHED_OTHER')
     for key in ('publisher_cpu_per_sim_s', 'echo_cpu_per_sim_s', 'rtt_p50_ms'):
