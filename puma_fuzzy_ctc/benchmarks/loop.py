@@ -31,7 +31,10 @@ round trip ending at DDS's receipt); the lockstep step with the pair run a third
 the answers in a subscription callback (``pair_callback``, normal scheduling: as the
 lockstep plant gets its commands, and as lockstep runs by default). The pair's
 ``fresh_share`` (ticks on time that took the answer to the state before them) is the
-floor the plant's fresh share can be read against.
+floor the plant's fresh share can be read against. Each of the three graph runs the
+ratios use (normal, default, lockstep) runs between two runs of its pair, and the ratio
+divides by their mean: the host's speed drifts by more than the goals' margins within
+minutes (docs/benchmarks.md, fourth round).
 Also ``python -m puma_fuzzy_ctc.benchmarks.loop [--duration S] [--out MD]``.
 """
 
@@ -46,7 +49,8 @@ from pathlib import Path
 
 from puma_fuzzy_ctc.wire import CONTROLLER_STATUS, PLANT_STATUS
 
-__all__ = ['run', 'machine', 'main', 'markdown', 'target_met', 'TARGETS', 'RATIO_TARGETS']
+__all__ = ['run', 'machine', 'main', 'markdown', 'target_met', 'bracket', 'TARGETS',
+           'RATIO_TARGETS', 'PAIR_FIGURES']
 
 #: name -> (target, unit, sense) of the default-settings realtime run (issue 12).
 TARGETS = {
@@ -244,6 +248,15 @@ def _pair(duration, domain_id, priority=0, answers='taken'):
     return {'loadavg_1min': load0, 'cpu_steal_share': steal.share, **figures}
 
 
+#: The pair's figures the ratios divide by.
+PAIR_FIGURES = ('publisher_cpu_per_sim_s', 'echo_cpu_per_sim_s', 'rtt_p50_ms')
+
+
+def bracket(before, after):
+    """Return the mean of two pair runs' `PAIR_FIGURES` (the runs before and after a graph run)."""
+    return {k: (before[k] + after[k]) / 2 for k in PAIR_FIGURES}
+
+
 def _ratios(pair, rt, lock, pair_callback):
     """
     Return the issue's ratios.
@@ -290,15 +303,21 @@ def run(args):
     pair_dom = 150 + os.getpid() % 80
     runs = {}
     with tempfile.TemporaryDirectory(prefix='bench_loop_') as tmp:
+        # each graph run between two runs of its pair (the ratios take their mean), so a
+        # host that speeds up or slows down meanwhile moves both sides alike; the graph
+        # runs take domain None: run_graph probes for a free one
         runs['pair'] = _pair(pair_s, pair_dom)
+        runs['realtime_no_priority'] = _realtime(tmp, duration, None, 0, 'normal', echo)
+        runs['pair_after'] = _pair(pair_s, pair_dom)
         if priority > 0:  # the floor of the default run: the pair under the same FIFO
             runs['pair_fifo'] = _pair(pair_s, pair_dom, priority)
+        runs['realtime_default'] = _realtime(tmp, duration, None, priority, 'default', echo)
+        if priority > 0:
+            runs['pair_fifo_after'] = _pair(pair_s, pair_dom, priority)
         # lockstep's floor: the answers through a callback, normal scheduling (as lockstep)
         runs['pair_callback'] = _pair(pair_s, pair_dom, 0, 'callback')
-        # the graph runs take domain None: run_graph probes for a free one
-        runs['realtime_default'] = _realtime(tmp, duration, None, priority, 'default', echo)
-        runs['realtime_no_priority'] = _realtime(tmp, duration, None, 0, 'normal', echo)
         runs['lockstep'] = _lockstep(tmp, lock_s, None)
+        runs['pair_callback_after'] = _pair(pair_s, pair_dom, 0, 'callback')
         if load_n:
             with _Background(load_n):
                 runs['pair_loaded'] = _pair(pair_s, pair_dom)
@@ -312,12 +331,14 @@ def run(args):
                     runs['pair_fifo_idle_spin'] = _pair(pair_s, pair_dom, priority)
                 runs['realtime_default_idle_spin'] = _realtime(
                     tmp, duration, None, priority, 'default_idle_spin', echo)
-    callback = runs['pair_callback']
-    ratios = {'quiet': _ratios(runs['pair'], runs['realtime_no_priority'], runs['lockstep'],
+    pair = bracket(runs['pair'], runs['pair_after'])
+    callback = bracket(runs['pair_callback'], runs['pair_callback_after'])
+    fifo = (bracket(runs['pair_fifo'], runs['pair_fifo_after']) if 'pair_fifo' in runs
+            else pair)
+    ratios = {'quiet': _ratios(pair, runs['realtime_no_priority'], runs['lockstep'],
                                callback)}
-    ratios['quiet_default_priority'] = _ratios(runs.get('pair_fifo', runs['pair']),
-                                               runs['realtime_default'], runs['lockstep'],
-                                               callback)
+    ratios['quiet_default_priority'] = _ratios(fifo, runs['realtime_default'],
+                                               runs['lockstep'], callback)
     if load_n:
         ratios['loaded'] = _ratios(runs['pair_loaded'], runs['realtime_no_priority_loaded'],
                                    runs['lockstep'], callback)
@@ -361,8 +382,8 @@ def markdown(res):
     for key in keys:
         cells = ' | '.join(_cell(res['runs'][g].get(key, '')) for g in graph)
         lines.append(f'| {key} | {cells} | {_unit(key)} |')
-    for name in ('pair', 'pair_fifo', 'pair_callback', 'pair_loaded', 'pair_fifo_idle_spin',
-                 'lockstep'):
+    for name in ('pair', 'pair_after', 'pair_fifo', 'pair_fifo_after', 'pair_callback',
+                 'pair_callback_after', 'pair_loaded', 'pair_fifo_idle_spin', 'lockstep'):
         if name in res['runs']:
             items = res['runs'][name].items()
             lines += ['', f'{name}: ' + ', '.join(f'{k} {_cell(v)}' for k, v in items)]

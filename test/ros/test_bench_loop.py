@@ -12,6 +12,8 @@ ones; the pair its own.
 import math
 from types import SimpleNamespace
 
+import pytest
+
 from puma_fuzzy_ctc.benchmarks import loop
 
 
@@ -43,8 +45,18 @@ def test_bench_loop_reports_the_issue_figures():
     # the lockstep ratio's pair gets its answers through a callback, the others take them
     assert res['runs']['pair_callback']['answers_by'] == 'callback'
     assert res['runs']['pair']['answers_by'] == res['runs']['pair_fifo']['answers_by'] == 'taken'
-    assert res['ratios']['quiet']['lockstep_step_p50_over_bare_rtt_p50'] == (
-        res['runs']['lockstep']['lockstep_step_p50'] / res['runs']['pair_callback']['rtt_p50_ms'])
+    # each ratio divides by the mean of its pair's runs before and after the graph's run
+    runs = res['runs']
+    callback_rtt = (runs['pair_callback']['rtt_p50_ms']
+                    + runs['pair_callback_after']['rtt_p50_ms']) / 2
+    assert res['ratios']['quiet']['lockstep_step_p50_over_bare_rtt_p50'] == pytest.approx(
+        runs['lockstep']['lockstep_step_p50'] / callback_rtt)
+    echo_cpu = (runs['pair']['echo_cpu_per_sim_s'] + runs['pair_after']['echo_cpu_per_sim_s']) / 2
+    assert res['ratios']['quiet']['controller_cpu_over_bare_echo'] == pytest.approx(
+        runs['realtime_no_priority']['cpu_per_sim_s_controller'] / echo_cpu)
+    fifo_rtt = (runs['pair_fifo']['rtt_p50_ms'] + runs['pair_fifo_after']['rtt_p50_ms']) / 2
+    assert res['ratios']['quiet_default_priority']['controller_rtt_p50_over_bare'] == (
+        pytest.approx(runs['realtime_default']['rtt_controller_p50'] / fifo_rtt))
     assert res['runs']['lockstep']['lockstep_step_p50'] > 0
     for name in ('pair', 'pair_fifo', 'pair_callback', 'lockstep', 'realtime_default'):
         assert 0.0 <= res['runs'][name]['cpu_steal_share'] <= 100.0, name  # from /proc/stat

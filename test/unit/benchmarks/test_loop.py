@@ -68,3 +68,15 @@ def test_cpu_times_reads_proc_stat():
     later = loop.cpu_times()
     assert later[1] >= total and later[0] >= steal
     assert 0.0 <= loop.steal_share((steal, total - 1), later) <= 100.0
+
+
+def test_bracket_is_the_mean_of_the_pair_runs_around_a_graph_run():
+    before = {'publisher_cpu_per_sim_s': 0.25, 'echo_cpu_per_sim_s': 0.20, 'rtt_p50_ms': 0.30,
+              'fresh_share': 99.0}
+    after = {'publisher_cpu_per_sim_s': 0.35, 'echo_cpu_per_sim_s': 0.30, 'rtt_p50_ms': 0.40,
+             'fresh_share': 98.0}
+    mean = loop.bracket(before, after)
+    assert set(mean) == set(loop.PAIR_FIGURES)   # the figures the ratios divide by
+    assert mean['publisher_cpu_per_sim_s'] == pytest.approx(0.30)
+    assert mean['echo_cpu_per_sim_s'] == pytest.approx(0.25)
+    assert mean['rtt_p50_ms'] == pytest.approx(0.35)
