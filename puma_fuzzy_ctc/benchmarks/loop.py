@@ -375,7 +375,8 @@ def markdown(res):
     lines = [f"Machine: {m['nproc']} CPUs, {m['cpu']}, Python {m['python']}, load average "
              f"{m['loadavg_1min_at_start']} at start, "
              f"{res['settings']['loadavg_1min_at_end']} at end.", '']
-    graph = [k for k in res['runs'] if k.startswith('realtime')]
+    graph = sorted((k for k in res['runs'] if k.startswith('realtime')),
+                   key=lambda k: k != 'realtime_default')   # the gated run first
     lines += ['| figure | ' + ' | '.join(graph) + ' | unit |',
               '|---' * (len(graph) + 2) + '|']
     keys = list(res['runs']['realtime_default'])
