@@ -53,6 +53,22 @@ class ManagedNode(SchemaParameters, LifecycleNode):
         self._change_state = self._service_change_state.callback
         self._service_change_state.callback = self._on_change_state
 
+    def destroy_node(self):
+        """
+        Clean up if still configured, destroy the node, then its lifecycle state machine.
+
+        rclpy 7.1's LifecycleNode leaves the state machine to the garbage collector, and
+        while it, or a handle that configure made outside the node's lists, lives, the
+        node's handle and with it the DDS participant stay: a process that ends without
+        the interpreter's teardown (after a signal, `main_for`) then leaves the
+        participant's shared-memory segment behind in /dev/shm.
+        """
+        if self.configured:  # after close(): the last command has been acknowledged
+            self.cleanup()     # destroys the handles no executor tracks (the polled reader)
+            self.configured = False
+        super().destroy_node()
+        self._state_machine.destroy_when_not_in_use()
+
     # -- hooks (override) ------------------------------------------------------------------
     def configure(self):
         """Build what the node needs from ``self.config`` (raise ValueError to refuse)."""

@@ -67,7 +67,7 @@ def main_for(node_class, executable, args=None):
     rclpy.init(args=sys.argv if args is None else args,
                signal_handler_options=SignalHandlerOptions.NO)
     stop = _StopFlag()
-    node = None
+    node = executor = None
     code = 0
     try:
         node = node_class()
@@ -92,7 +92,10 @@ def main_for(node_class, executable, args=None):
             if close is not None:
                 close()
             node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
         rclpy.try_shutdown()
+        rclpy.get_default_context().destroy()
     if stop.raised is not None:
         # stopped by a signal, everything closed and rclpy's logging finished: skip the
         # interpreter's teardown, which (numba, llvmlite) took 0.4-1.2 s on a loaded machine,

@@ -271,3 +271,37 @@ def test_a_refused_autostart_configure_is_one_line_and_exit_code_2(tmp_path, dom
     lines = [ln for ln in (res.stdout + res.stderr).splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith('controller: error: '), lines
     assert '/nonexistent/params.yaml' in lines[0]
+
+
+def _shm_segments(pid):
+    """Return the Fast DDS shared-memory segments process ``pid`` maps (its participant's)."""
+    import re
+    with open(f'/proc/{pid}/maps') as f:
+        return set(re.findall(r'/dev/shm/(fastrtps_[0-9a-f]{16})$', f.read(), re.M))
+
+
+@pytest.mark.parametrize('name', ['plant', 'controller', 'reference'])
+def test_a_node_stopped_by_sigint_leaves_no_shared_memory_behind(
+        tmp_path, domain_id, procs, name):
+    """
+    SIGINT ends the process without the interpreter's teardown (``os._exit``, nodes/spin.py).
+
+    Before it, the node, the lifecycle state machine, the handles no executor tracks (the
+    plant's polled command reader) and the context are destroyed, so the DDS participant
+    goes and removes its segment in /dev/shm; each segment left behind is 0.5 MB of memory
+    until the machine restarts (1400 of them had piled up here in a day of test runs).
+    """
+    import signal
+    import time
+    proc = start_node(name, domain_id, tmp_path)
+    procs.append(proc)
+    mine, deadline = set(), time.monotonic() + 30
+    while not mine and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+        mine = _shm_segments(proc.pid)
+    assert mine, f'{name} mapped no Fast DDS segment within 30 s'
+    time.sleep(1.0)   # configured (the managed nodes' autostart), then stopped
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(10) == 0
+    left = [s for s in mine if os.path.exists(f'/dev/shm/{s}')]
+    assert not left, f'{name} left {left} in /dev/shm'
