@@ -33,13 +33,17 @@ from puma_fuzzy_ctc.model.arrays import joint_vector
 from puma_fuzzy_ctc.model.limits import TORQUE_LIMITS
 from puma_fuzzy_ctc.model.params import N_PARAMS, as_param_array
 
-__all__ = ['ComputedTorqueController', 'ctc_torque', 'torque_limit_array',
+__all__ = ['ComputedTorqueController', 'NonFiniteTorque', 'ctc_torque', 'torque_limit_array',
            # re-exported for existing importers; new code imports them from
            # puma_fuzzy_ctc.control (or control.gains / control.modes / control.rules)
            'MODES', 'TORQUE_LIMITS', 'Gains', 'default_gains', 'load_gains', 'mode_code',
            'rule_table_for']
 
 _jit = numba.njit(cache=True, nogil=True)
+
+
+class NonFiniteTorque(ArithmeticError):
+    """The law gave a non-finite torque: an input (a state) beyond what the model can take."""
 
 
 @_jit
@@ -185,9 +189,10 @@ class ComputedTorqueController:
 
         Raises
         ------
-        UserError
+        NonFiniteTorque
             If a torque is not finite (an input beyond what the model can take, e.g. a
-            velocity of 1e200): such a torque is never returned.
+            velocity of 1e200): such a torque is never returned. Not a `UserError`: a
+            hostile state causes it, not a user's mistake (the control step counts it).
 
         """
         if type(q) is list or type(qd) is list:
@@ -197,8 +202,8 @@ class ComputedTorqueController:
         tau = ctc_torque(self._code, q, qd, q_ref, qd_ref, qdd_ref, self._gains, self.table,
                          self.model, self.limits, not self.model_free)
         if not (math.isfinite(tau[0]) and math.isfinite(tau[1]) and math.isfinite(tau[2])):
-            raise UserError(f'the {self.mode} law gave a non-finite torque {tau} for q={q}, '
-                            f"q'={qd}, q_ref={q_ref}: an input is out of range")
+            raise NonFiniteTorque(f'the {self.mode} law gave a non-finite torque {tau} for '
+                                  f"q={q}, q'={qd}, q_ref={q_ref}: an input is out of range")
         return tau
 
     def __call__(self, q, qd, q_ref, qd_ref, qdd_ref):

@@ -45,18 +45,20 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from puma_fuzzy_ctc.control.gate import (MAX_TRAJECTORY_BYTES, REASONS, StateGate,
-                                         check_reference)
+from puma_fuzzy_ctc.control.gate import MAX_TRAJECTORY_BYTES, check_reference
 from puma_fuzzy_ctc.control.joint_map import JointMap
 from puma_fuzzy_ctc.control.laws import ComputedTorqueController
+from puma_fuzzy_ctc.control.step import COUNTS, RESEND, SEND, ControlStep
 from puma_fuzzy_ctc.graph.schema import ControllerConfig
 from puma_fuzzy_ctc.wire import (DIAGNOSTICS_TOPIC, STATE_TOPIC, TRAJECTORY_TOPIC, command_topic,
                                  stamp_tag)
 from puma_fuzzy_ctc.model.params import load_parameter_set
 from puma_fuzzy_ctc.model.dynamics import Puma560
-from puma_fuzzy_ctc.nodes._common import (Histogram, Throttle, diagnostic_array, main_for,
-                                          realtime_qos, trajectory_qos,
-                                          trajectory_to_reference)
+from puma_fuzzy_ctc.nodes.convert import diagnostic_array, trajectory_to_reference
+from puma_fuzzy_ctc.nodes.histogram import Histogram
+from puma_fuzzy_ctc.nodes.qos import realtime_qos, trajectory_qos
+from puma_fuzzy_ctc.nodes.spin import main_for
+from puma_fuzzy_ctc.nodes.throttle import Throttle
 from puma_fuzzy_ctc.nodes.cdr import CdrError, decode_joint_state, encode_float64_multi_array
 from puma_fuzzy_ctc.nodes.controller_state import ControllerStatePublisher
 from puma_fuzzy_ctc.nodes.managed import ManagedNode
@@ -72,16 +74,12 @@ class ControllerNode(ManagedNode):
 
     def __init__(self):
         super().__init__('controller')
-        self._ctrl = self._pub = self._gate = self._watchdog_timer = self._state_sub = None
+        self._ctrl = self._pub = self._step = self._watchdog_timer = self._state_sub = None
         self._live = None            # the ~/controller_state stream
         self._subs = []
-        self._good_stamp = None      # stamp of the last good state, ns
-        self.stale = True
-        self.n = {'cycles': 0, 'without_reference': 0, 'rejected_states': 0,
-                  **{f'rejected_{r}': 0 for r in REASONS}, 'rejected_torques': 0,
-                  'rejected_malformed': 0,
-                  'resent_commands': 0, 'rejected_trajectories': 0, 'stale_events': 0,
-                  'recoveries': 0, 'inactive_states': 0, 'hold_commands': 0}
+        # the node's own counts; the step's (control/step.py) carry over a configure
+        self.n = {'rejected_trajectories': 0, 'inactive_states': 0}
+        self._step_n = dict.fromkeys(COUNTS, 0)
         self._warn_rejected = Throttle(1.0)
         # compute: wall time (includes preemption); compute_cpu: this thread's CPU time, the
         # work itself (docs/benchmarks.md compares the two)
@@ -104,20 +102,14 @@ class ControllerNode(ManagedNode):
         z = [0.0, 0.0, 0.0]
         self._ctrl.compute(z, z, z, z, z)  # load the compiled kernels before the first state
         self._arm.gravity(z)
-        self._ref = None
-        self._start_ns = None
-        self._pending = None
         # commands go out as CDR bytes (nodes/cdr.py); the last one is kept for a re-send
         self._cmd = None
         self._label = ''             # the last command's label (the state it answered)
-        self._good_wall = 0          # arrival of the last good state (steady ns)
-        self._have_cmd = False
-        self._gate = StateGate(c.joints, c.max_state_age)
-        # driver angles -> model angles on the states in, model -> driver on the torques out
-        joint_map = JointMap(c.joint_offsets, c.joint_signs)
-        self._gate.set_joint_map(joint_map)
-        self._signs = None if joint_map.is_identity else joint_map.signs
-        self._timeout_ns = int(c.state_timeout * 1e9)
+        # gate, joint map both ways, reference, law, resend and stale policy
+        self._step = ControlStep(self._ctrl, self._arm, c.joints, c.max_state_age,
+                                 JointMap(c.joint_offsets, c.joint_signs),
+                                 int(c.state_timeout * 1e9), 0)
+        self._step.n = self._step_n
         self._clock = self.get_clock()
         self._live = ControllerStatePublisher(self, c.joints, c.controller_state_rate_hz)
         self._pub = self.create_publisher(Float64MultiArray, command_topic(c.effort_controller),
@@ -142,16 +134,13 @@ class ControllerNode(ManagedNode):
 
     def activate(self):
         """Command from the next state on (a fresh start: no stale state, no old command)."""
-        self.stale = True
-        self._good_stamp = None
-        self._have_cmd = False
+        self._step.restart()
         self._live.restart()
 
     def deactivate(self):
         """Stop commanding; the last command sent is the gravity hold of the last state."""
         self._send_hold()
-        self.stale = True
-        self._good_stamp = None
+        self._step.restart()
 
     def cleanup(self):
         """Destroy the loop's topics and timers, drop the law."""
@@ -170,7 +159,7 @@ class ControllerNode(ManagedNode):
         if self._live is not None:
             self._live.destroy()
             self._live = None
-        self._ctrl = self._gate = None
+        self._ctrl = self._step = None
 
     def _send_hold(self):
         """
@@ -182,16 +171,11 @@ class ControllerNode(ManagedNode):
         pushing it with a stale control law's torque; silence would keep that stale torque,
         and zero would let the arm fall. The label names the state it was computed from.
         """
-        q = self._gate.q if self._gate is not None else None
-        if q is None or self._pub is None:
+        data = self._step.hold() if self._step is not None and self._pub is not None else None
+        if data is None:
             return
-        lim = self._ctrl.limits
-        tau = [min(max(float(g), -m), m) for g, m in zip(self._arm.gravity(q), lim)]
-        signs = self._signs or (1.0, 1.0, 1.0)   # q is the model's: torques to the driver's
-        data = [s * t for s, t in zip(signs, tau)]
         self._cmd = encode_float64_multi_array(data, self._label)
         self._pub.publish(self._cmd)
-        self.n['hold_commands'] += 1
         self.get_logger().info('last command: gravity hold G(q) of the last state '
                                f'{[round(x, 3) for x in data]} N m')
 
@@ -208,8 +192,8 @@ class ControllerNode(ManagedNode):
             self.get_logger().info(f'rule table: {source}')
         self._ctrl.model_free = new.model_free
         self._ctrl.limits = np.array(new.torque_limits, dtype=float)
-        self._gate.set_max_age(new.max_state_age)
-        self._timeout_ns = int(new.state_timeout * 1e9)
+        self._step.gate.set_max_age(new.max_state_age)
+        self._step.timeout_ns = int(new.state_timeout * 1e9)
         if new.state_timeout != old.state_timeout:
             self._watchdog_timer.cancel()
             self.destroy_timer(self._watchdog_timer)
@@ -234,43 +218,37 @@ class ControllerNode(ManagedNode):
             self.n['rejected_trajectories'] += 1
             self.get_logger().error(f'ignoring trajectory (the previous one stays): {exc}')
             return
-        self._ref, self._start_ns = ref, (start or None)
+        pending = self._step.set_reference(ref, start)
         self.get_logger().info(f'trajectory received: {len(msg.points)} knots, '
                                f'{"starts with the next state" if not start else "stamped"}')
-        if self._pending is not None:
-            pending, self._pending = self._pending, None
+        if pending is not None:
             self._use_state(pending, time.perf_counter_ns(), time.thread_time_ns())
 
-    def _problem(self, msg, stamp):
-        """Return the reason (a counter suffix) why ``msg`` must not be used, or None."""
-        # the ROS clock is the system clock unless sim time is active; time.time_ns() reads
-        # it in 0.1 us where Clock.now() takes about 6 us (it builds a Time object)
-        now = (self._clock.now().nanoseconds if self._clock.ros_time_is_active
-               else time.time_ns())
-        return self._gate.check(msg.name, msg.position, msg.velocity, stamp, now)
+    def _now(self):
+        """ROS time, ns: the system clock unless sim time is active (0.1 us, not 6 us)."""
+        clock = self._clock
+        return clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
 
-    def _reject(self, reason, msg, stamp):
-        self.n['rejected_states'] += 1
-        self.n['rejected_' + reason] += 1
-        if self._warn_rejected():  # once a second, before the text is built
-            if reason == 'torques':
-                detail = 'the law gave a non-finite torque: never sent'
-            elif reason == 'malformed':
-                detail = f'not a well-formed serialized JointState ({msg})'
-            else:
-                detail = self._gate.detail(reason, msg.name, msg.position, msg.velocity,
-                                           stamp)
-            self.get_logger().warning(f'rejected joint_states ({reason}): {detail}; '
-                                      f'{self.n["rejected_states"]} rejected so far')
-        if (self._have_cmd and not self.stale
-                and time.monotonic_ns() - self._good_wall <= self._timeout_ns):
-            self._pub.publish(self._cmd)  # the last good command, naming its own state
-            self.n['resent_commands'] += 1
+    def _warn(self, reason, msg):
+        """Warn about a refused state, at most once a second (before the text is built)."""
+        n = self._step.n
+        if not self._warn_rejected():
+            return
+        if reason == 'torques':
+            detail = 'the law gave a non-finite torque: never sent'
+        elif reason == 'malformed':
+            detail = f'not a well-formed serialized JointState ({msg})'
+        else:
+            detail = self._step.gate.detail(reason, msg.name, msg.position, msg.velocity,
+                                            msg.stamp_ns)
+        self.get_logger().warning(f'rejected joint_states ({reason}): {detail}; '
+                                  f'{n["rejected_states"]} rejected so far')
 
     def _watchdog(self):
-        if not self.stale and time.monotonic_ns() - self._good_wall > self._timeout_ns:
-            self.stale = True
-            self.n['stale_events'] += 1
+        if self._step.stale:
+            return
+        self._step.tick(time.monotonic_ns())
+        if self._step.stale:
             self.get_logger().warning(
                 f'no valid joint_states for {self.config.state_timeout:g} s: commands stop '
                 '(the drive holds against gravity) until a valid state arrives',
@@ -283,55 +261,43 @@ class ControllerNode(ManagedNode):
         t0 = time.perf_counter_ns()
         c0 = time.thread_time_ns()
         try:
-            msg = decode_joint_state(raw, self._gate.max_names)
+            msg = decode_joint_state(raw, self._step.gate.max_names)
         except CdrError as exc:
-            self._reject('malformed', exc, None)
+            if self._step.refuse('malformed', time.monotonic_ns()) == RESEND:
+                self._pub.publish(self._cmd)
+            self._warn('malformed', exc)
             return
         self._use_state(msg, t0, c0)
 
     def _use_state(self, msg, t0, c0):
         """Answer state ``msg`` (a `JointStateView`); ``t0``, ``c0``: its arrival (timers)."""
-        stamp = msg.stamp_ns
-        reason = self._problem(msg, stamp)
+        step = self._step
+        recoveries = step.n['recoveries']
+        reason, action = step.decide(msg, self._now(), time.monotonic_ns())
+        if action == RESEND:  # the last good command, naming its own state
+            self._pub.publish(self._cmd)
         if reason is not None:
-            self._reject(reason, msg, stamp)
+            self._warn(reason, msg)
+        if action != SEND:
             return
-        if self._ref is None:
-            self._pending = msg
-            self.n['without_reference'] += 1
-            return
-        if self._start_ns is None:
-            self._start_ns = stamp
-        r, rd, rdd = self._ref.at((stamp - self._start_ns) * 1e-9)
-        try:
-            tau = self._ctrl.compute(self._gate.q, self._gate.qd, r, rd, rdd)
-        except ValueError:  # a non-finite torque: never published, never re-sent
-            self._reject('torques', msg, stamp)
-            return
-        if self.stale and self._good_stamp is not None:
-            self.n['recoveries'] += 1
-            self.get_logger().info('valid joint_states again: control resumes')
-        self.stale = False
-        self._good_stamp, self._good_wall = stamp, time.monotonic_ns()
-        self._gate.accept(stamp)
         t1 = time.perf_counter_ns()
         c1 = time.thread_time_ns()
-        if self._signs is not None:
-            tau = [s * t for s, t in zip(self._signs, tau)]
-        self._label = stamp_tag(stamp)
-        self._cmd = encode_float64_multi_array(tau, self._label)
+        self._label = stamp_tag(msg.stamp_ns)
+        self._cmd = encode_float64_multi_array(step.tau, self._label)
         self._pub.publish(self._cmd)
-        self._have_cmd = True
-        self.n['cycles'] += 1
-        self._live.maybe_publish(stamp, self._gate.q, self._gate.qd, r, rd, tau)
+        gate = step.gate
+        self._live.maybe_publish(msg.stamp_ns, gate.q, gate.qd, step.r, step.rd, step.tau)
         self.h['compute'].add(t1 - t0)
         self.h['compute_cpu'].add(c1 - c0)
         self.h['callback'].add(time.perf_counter_ns() - t0)
+        if step.n['recoveries'] > recoveries:
+            self.get_logger().info('valid joint_states again: control resumes')
 
     def figures(self):
         """Cycle counts and compute time per tick (what its /diagnostics status reports)."""
         out = {'mode': self._ctrl.mode if self._ctrl else self.config.mode,
-               'lifecycle_state': self.lifecycle_state(), **self.n, 'state_stale': self.stale,
+               'lifecycle_state': self.lifecycle_state(), **self._step_n, **self.n,
+               'state_stale': self._step.stale if self._step else True,
                'command_subscribers': self._pub.get_subscription_count() if self._pub else 0,
                'controller_state_cycles': self._live.published if self._live else 0,
                **self.realtime}
@@ -341,10 +307,10 @@ class ControllerNode(ManagedNode):
 
     def _publish_diagnostics(self):
         fig = self.figures()
-        # ERROR: a latched fault (a gate's); WARN: stale or rejected input
-        level = (DiagnosticStatus.ERROR if fig.get('latched_fault') else
-                 DiagnosticStatus.WARN if self.stale and self._good_stamp is not None
-                 or fig['rejected_states'] else DiagnosticStatus.OK)
+        # WARN: stale after good states, or rejected input
+        stale = self._step is not None and self._step.went_stale()
+        level = (DiagnosticStatus.WARN if stale or fig['rejected_states']
+                 else DiagnosticStatus.OK)
         self._diag_pub.publish(diagnostic_array(
             self, 'timing', level, f"mode={fig['mode']} cycles={fig['cycles']}", fig,
             'puma560', self.get_clock().now().to_msg()))

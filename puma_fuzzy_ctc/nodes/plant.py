@@ -27,7 +27,9 @@ activates as soon as the condition holds. Clocks (``clock`` parameter):
   its last state arrives (commands name that state's stamp in their layout label), or when
   ``lockstep_timeout`` expires, which it counts.
 
-This node converts messages and keeps time; the drive itself (torque clamp to
+This node converts messages and keeps time; what it does with a command (validity,
+freshness, timeout, catch-up, hold, the counts) is decided by
+`puma_fuzzy_ctc.simulation.command_watch`, and the drive itself (torque clamp to
 ``torque_limits``, hard stops at ``position_lower_limits`` / ``position_upper_limits``, the
 safe reaction) is `puma_fuzzy_ctc.simulation.drive`, the same code the offline simulation
 runs. Safe reaction: without a command newer than ``command_timeout`` (or on a lockstep
@@ -36,7 +38,6 @@ timeout) the drive brakes and holds: gravity compensation G(q) plus a PD hold
 torque limits. It never applies zero torque.
 """
 
-import math
 import sys
 import time
 from pathlib import Path
@@ -53,9 +54,13 @@ from puma_fuzzy_ctc.resources import urdf_path
 from puma_fuzzy_ctc.wire import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, ROBOT_DESCRIPTION_TOPIC,
                                  STATE_TOPIC, command_topic, parse_stamp_tag)
 from puma_fuzzy_ctc.model.params import load_parameter_set
+from puma_fuzzy_ctc.simulation.command_watch import CommandWatch
 from puma_fuzzy_ctc.simulation.drive import Drive, Plant
-from puma_fuzzy_ctc.nodes._common import (Histogram, Throttle, diagnostic_array, latest_qos,
-                                          main_for, realtime_qos)
+from puma_fuzzy_ctc.nodes.convert import diagnostic_array
+from puma_fuzzy_ctc.nodes.histogram import Histogram
+from puma_fuzzy_ctc.nodes.qos import latest_qos, realtime_qos
+from puma_fuzzy_ctc.nodes.spin import main_for
+from puma_fuzzy_ctc.nodes.throttle import Throttle
 from puma_fuzzy_ctc.nodes.cdr import (CdrError, JointStateEncoder, decode_float64_multi_array,
                                       encode_clock)
 from puma_fuzzy_ctc.nodes.managed import ManagedNode, TransitionCallbackReturn
@@ -65,8 +70,6 @@ from puma_fuzzy_ctc.nodes.ticker import DeadlineLoop
 __all__ = ['PlantNode', 'main']
 
 _NS = 1_000_000_000
-#: Steps a late realtime tick integrates at most (50 ms); beyond, the simulation lags.
-_MAX_CATCH_UP = 50
 _RING_MASK = 255
 #: The interpreter's switch interval in a realtime plant (Python's default: 5 ms). The tick
 #: thread shares the interpreter lock with the executor's thread; when that thread runs
@@ -90,10 +93,9 @@ class PlantNode(ManagedNode):
         self.started = self.finished = self.diverged = False
         self._t_start = self._t_end = None
         self._activator = None
-        self.n = {'cycles': 0, 'overruns': 0, 'fresh': 0, 'stale_cycles': 0, 'holds': 0,
-                  'lockstep_timeouts': 0, 'stale_commands': 0, 'bad_commands': 0,
-                  'late_steps': 0, 'hold_onsets': 0, 'hold_onset_age_ms': 0.0,
-                  'inactive_commands': 0, 'fresh_by_deadline': 0}
+        self.n = {'cycles': 0}
+        # what is done with the commands (freshness, timeout, catch-up, hold) and its counts
+        self._watch = CommandWatch(1, 1)
         self._warn_bad_command = Throttle(1.0)
         self.h = {'period': Histogram(10_000, 20_000), 'command_age': Histogram(10_000, 20_000),
                   'rtt': Histogram(10_000, 20_000), 'probe_rtt': Histogram(10_000, 20_000),
@@ -127,15 +129,11 @@ class PlantNode(ManagedNode):
         self._lockstep = c.clock == 'lockstep'
         self._dt_ns = int(round(c.dt * _NS))
         self._max_steps = int(round(c.duration / c.dt)) if c.duration > 0 else -1
-        self._timeout_ns = int(c.command_timeout * _NS)
         self._lock_timeout_ns = int(c.lockstep_timeout * _NS)
+        self._watch.configure(self._dt_ns, int(c.command_timeout * _NS))
+        self._watch.reset(0)
         # states, commands and /clock go out and come in as CDR bytes (nodes/cdr.py)
         self._encoder = JointStateEncoder(list(c.joints))
-        # latest valid command: (3 floats, stamp of the state it was computed from (ns),
-        # arrival time (ns: the ROS clock in lockstep, the time DDS received it in realtime)),
-        # one tuple: the tick thread reads it whole
-        self._cmd = None
-        self._accept_after = 0    # realtime: commands received before activation are old
         self._last_stamp = None   # stamp of the last published state, ns
         self._last_pub = 0        # wall time of the last publication (perf ns)
         self._last_tick = 0
@@ -227,7 +225,7 @@ class PlantNode(ManagedNode):
             self._t_start = time.perf_counter()
             stamp = 0 if self._lockstep else self._now()
             self._t0 = stamp
-            self._accept_after = time.time_ns()
+            self._watch.reset(time.time_ns())  # commands sent before this are old
             self._align(0)
             self._publish_state(stamp, self._plant.gravity())
         elif self._lockstep:
@@ -235,8 +233,7 @@ class PlantNode(ManagedNode):
         else:
             self._t0 = self._now() - self._plant.steps * self._dt_ns
             self._align(self._plant.steps)
-            self._cmd = None  # no command from before the pause: the safe reaction
-            self._accept_after = time.time_ns()
+            self._watch.reset(time.time_ns())  # none from before the pause: the safe reaction
         return None
 
     def _align(self, steps):
@@ -261,7 +258,7 @@ class PlantNode(ManagedNode):
     def apply_config(self, old, new):
         if self._plant is None:  # unconfigured: configure reads the parameters
             return
-        self._timeout_ns = int(new.command_timeout * _NS)
+        self._watch.configure(self._dt_ns, int(new.command_timeout * _NS))
         self._lock_timeout_ns = int(new.lockstep_timeout * _NS)
         self._plant.set_drive(_drive(new))
 
@@ -276,52 +273,24 @@ class PlantNode(ManagedNode):
         mono = time.monotonic_ns()
         self._take_command()
         now = time.time_ns()  # the clock of the commands' arrival times
-        period = mono - self._last_tick
+        self.h['period'].add(mono - self._last_tick)
         self._last_tick = mono
-        self.h['period'].add(period)
-        # The ticks' deadlines are the ends of the steps (the loop is aligned at activation);
-        # the arm does not wait for a late tick: integrate every step that is due (the torque
-        # held over all of them, as a drive would), up to 50, and publish each one's state
-        # stamped with its own time, so the record has every step. A tick before its
-        # deadline (the one already waiting when the grid was set) has nothing due.
-        deadline = self._t0_mono + (self._plant.steps + 1) * self._dt_ns
-        if mono < deadline:
+        # the watch decides how many steps are due (a late tick catches up) and with which
+        # torque (None: the drive's safe reaction); each step's state is published
+        plan = self._watch.plan(mono, now, self._plant.steps, (self._t0_mono, self._t0),
+                                self._last_stamp)
+        if plan is None:
             return
-        due = (mono - deadline) // self._dt_ns + 1
-        steps = min(due, _MAX_CATCH_UP)
-        late = mono - deadline > self._dt_ns // 2
-        if late:  # more than half a step after its deadline: none of its steps is fresh
-            self.n['overruns'] += 1
-            self.n['late_steps'] += steps
-        cmd = self._cmd  # (tau, tag, arrival)
-        if cmd is not None and now - cmd[2] <= self._timeout_ns:
-            tau = cmd[0]
-            self._holding = False
-            self.h['command_age'].add(now - cmd[2])
-            if not late and cmd[1] == self._last_stamp:
-                self.n['fresh'] += 1
-                if cmd[2] <= self._t0 + (self._plant.steps + 1) * self._dt_ns:
-                    # and it had arrived when the step ended (its stamp, the same clock)
-                    self.n['fresh_by_deadline'] += 1
-                self.n['stale_cycles'] += steps - 1
-            else:
-                self.n['stale_cycles'] += steps
-        else:
-            tau = None  # the drive's safe reaction
-            self.n['holds'] += steps
-            if not self._holding and cmd is not None:
-                # the watchdog's reaction: how old the last command was when the hold began
-                self._holding = True
-                self.n['hold_onsets'] += 1
-                self.n['hold_onset_age_ms'] = (now - cmd[2]) * 1e-6
+        steps, tau, age = plan
+        if age is not None:
+            self.h['command_age'].add(age)
         for _ in range(steps):
             if not self._step(tau, self._t0 + (self._plant.steps + 1) * self._dt_ns):
                 return
 
     def _watchdog(self):
-        if self.running and time.perf_counter_ns() - self._last_pub > self._lock_timeout_ns:
-            self.n['lockstep_timeouts'] += 1
-            self.n['holds'] += 1
+        waited = time.perf_counter_ns() - self._last_pub
+        if self.running and self._watch.lockstep_timed_out(waited, self._lock_timeout_ns):
             self._step(None, self._last_stamp + self._dt_ns)
 
     def _step(self, tau, stamp):
@@ -370,31 +339,31 @@ class PlantNode(ManagedNode):
         self._pub.publish(data)
         self.h['publish'].add(time.perf_counter_ns() - t0)
 
-    def _parse(self, raw):
-        """Return (3 torques, the stamp its label names or None) of a command's bytes."""
+    def _decode(self, raw):
+        """Return (values, the stamp its label names or None) of a command's bytes."""
         try:
             data, label = decode_float64_multi_array(raw)
         except CdrError:
-            data = label = None
-        if data is None or len(data) != 3 or not (
-                math.isfinite(data[0]) and math.isfinite(data[1]) and math.isfinite(data[2])):
-            self.n['bad_commands'] += 1
-            if self._warn_bad_command():  # once a second, before the logger's own work
-                self.get_logger().warning('ignoring a command that is not 3 finite numbers '
-                                          f'({self.n["bad_commands"]} so far)')
             return None, None
         return data, (parse_stamp_tag(label) if label is not None else None)
+
+    def _warn_if_bad(self, before):
+        if self._watch.n['bad_commands'] > before and self._warn_bad_command():
+            self.get_logger().warning('ignoring a command that is not 3 finite numbers '
+                                      f'({self._watch.n["bad_commands"]} so far)')
 
     def _on_command(self, msg):
         """Lockstep: step once the command for the last state comes (the executor's callback)."""
         if not self.active:  # rclpy has no lifecycle subscription: gated here
-            self.n['inactive_commands'] += 1
+            self._watch.n['inactive_commands'] += 1
             return
-        tau, tag = self._parse(msg)
+        data, tag = self._decode(msg)
+        bad = self._watch.n['bad_commands']
+        watch = self._watch
+        # a finished plant checks the command (counted if bad) but pairs nothing
+        tau = watch.lockstep(data, tag, self._last_stamp) if self.running else watch.parse(data)
+        self._warn_if_bad(bad)
         if tau is None or not self.running:
-            return
-        if tag is not None and tag != self._last_stamp:
-            self.n['stale_commands'] += 1
             return
         self.h['lockstep_wait'].add(time.perf_counter_ns() - self._last_pub)
         self._step(tau, self._last_stamp + self._dt_ns)
@@ -407,14 +376,11 @@ class PlantNode(ManagedNode):
         msg, info = taken
         # when DDS received it (system clock), not when this tick took it
         received = info['received_timestamp'] or time.time_ns()
-        if received < self._accept_after:  # sent to an inactive plant: never applied
-            self.n['inactive_commands'] += 1
-            return
-        tau, tag = self._parse(msg)
-        if tau is None:
-            return
-        self._cmd = (tau, tag, received)
-        self._round_trip('rtt', tag, received)
+        data, tag = self._decode(msg)
+        bad = self._watch.n['bad_commands']
+        if self._watch.offer(data, tag, received):
+            self._round_trip('rtt', tag, received)
+        self._warn_if_bad(bad)
 
     def _round_trip(self, name, tag, now):
         """Record the time from the publication of state ``tag`` to ``now``, if known."""
@@ -435,7 +401,7 @@ class PlantNode(ManagedNode):
 
     def figures(self):
         """Return the timing figures since start (what its /diagnostics status reports)."""
-        n = self.n
+        n = self._watch.n
         wall = 0.0
         if self._t_start is not None:
             wall = (self._t_end or time.perf_counter()) - self._t_start
@@ -444,7 +410,8 @@ class PlantNode(ManagedNode):
                'sim_time_s': plant.t if plant else 0.0, 'wall_time_s': wall,
                'steps': plant.steps if plant else 0,
                'running': self.running, 'finished': self.finished, 'diverged': self.diverged,
-               **n, 'fresh_share': n['fresh'] / plant.steps if plant and plant.steps else 0.0,
+               **self.n, **n,
+               'fresh_share': n['fresh'] / plant.steps if plant and plant.steps else 0.0,
                'fresh_by_deadline_share': (n['fresh_by_deadline'] / plant.steps
                                            if plant and plant.steps else 0.0),
                **self.realtime}

@@ -490,7 +490,7 @@ def test_nan_input_to_the_kernel_returns_nan_and_never_hangs():
             'try:\n'
             '    c.compute([np.nan, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0])\n'
             '    print(False)\n'
-            'except ValueError:\n'
+            'except ArithmeticError:\n'
             '    print(True)\n')
     res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=120)

@@ -201,13 +201,18 @@ def test_too_many_points_are_refused():
 
 
 def test_the_law_never_returns_a_nonfinite_torque():
-    """Issue 13, item 3: offline, compute() with velocities of 1e200 gave NaN; it raises."""
-    from puma_fuzzy_ctc.control.laws import ComputedTorqueController
+    """
+    Issue 13, item 3: offline, compute() with velocities of 1e200 gave NaN; it raises.
+
+    Not a `UserError` (issue 23): a hostile state causes it, not a user's mistake.
+    """
+    from puma_fuzzy_ctc.control.laws import ComputedTorqueController, NonFiniteTorque
     ctrl = ComputedTorqueController('pd')
     z = (0.0, 0.0, 0.0)
     assert all(math.isfinite(x) for x in ctrl.compute(z, (1.0, 0.0, 0.0), z, z, z))
-    with pytest.raises(UserError, match='non-finite torque'):
+    with pytest.raises(NonFiniteTorque, match='non-finite torque') as info:
         ctrl.compute(z, (1e200, 1e200, 1e200), z, z, z)
+    assert not isinstance(info.value, UserError)
 
 
 def test_malformed_gains_yaml_is_one_line(tmp_path):
