@@ -24,6 +24,9 @@
     hold_kp: [400.0, 700.0, 120.0]   # N m/rad
     hold_kd: [80.0, 140.0, 24.0]     # N m s/rad
     lockstep_timeout: 1.0      # s of wall time per step before the safe reaction
+    # drive: a drive with a watchdog (above); forward: ros2_control's effort controller
+    # (last command for ever, no brake, zero on deactivation; docs/ros.md)
+    command_semantics: drive
     torque_limits: [97.6, 186.4, 89.4]   # N m; the drive clamps every applied torque
     # hard stops, rad: model/limits.py's POSITION_LIMITS at full precision, Corke's PUMA-560
     # qlim in Armstrong's angles ([-160, 160], [-225, 45], [-45, 225] deg)
@@ -62,7 +65,8 @@
         kd: [1.0, 1.0, 1.0]
         ku: [13.333333333333334, 13.333333333333334, 13.333333333333334]  # = default_gains
     diagnostics_rate_hz: 1.0
-    state_timeout: 0.1         # s without a valid /joint_states -> stop commanding
+    state_timeout: 0.1         # s without a valid /joint_states -> gravity hold G(q)
+    hold_rate_hz: 20.0         # Hz; the hold repeated while stale (at least 10)
     max_state_age: 0.5         # s; a state stamped further from now is rejected
     # driver angles -> model angles: q_model = sign * (q_driver - offset); torques * sign
     joint_offsets: [0.0, 0.0, 0.0]

@@ -3,7 +3,8 @@ CDR decoding of the recorded messages, vectorised where the run's volume is.
 
 ``JointState`` and ``Float64MultiArray`` messages (thousands per second of a run) are decoded
 by a numpy decoder of their little-endian CDR layout: messages are grouped by byte length,
-the layout of the first of a group is located once, every message of the group is checked to
+the layout of the first of a group is located once (by the package's one codec,
+`puma_fuzzy_ctc.bags.codec`, the nodes' too), every message of the group is checked to
 share it, and the float64 arrays are read as columns. Messages whose layout differs go
 through `deserialize` (``rosbags``), which also decodes the rare topics (trajectories,
 diagnostics). rclpy pads some messages past their last field, which
@@ -14,6 +15,8 @@ import struct
 
 import numpy as np
 
+from puma_fuzzy_ctc.bags.codec import (CdrError, joint_state_layout, multi_array_layout,
+                                       sequence_span, string_span)
 from puma_fuzzy_ctc.control.reference import Reference
 from puma_fuzzy_ctc.errors import BagError
 from puma_fuzzy_ctc.wire import (COMMAND_TYPE, DIAGNOSTICS_TYPE, PARAMETER_EVENTS_TOPIC,
@@ -68,71 +71,6 @@ def deserialize(raw, msgtype, typestore=None):
         raise BagError(f'cannot decode a {msgtype} message: {err}') from None
 
 
-def _align(pos, n):
-    return (pos + n - 1) & ~(n - 1)
-
-
-def _js_layout(raw):
-    """Offsets of a little-endian JointState: (names, [(count, offset)] * 3, end)."""
-    u32 = struct.Struct('<I').unpack_from
-    body = memoryview(raw)[4:]
-    pos = 8
-    (n,) = u32(body, pos)
-    pos += 4 + n
-    pos = _align(pos, 4)
-    (count,) = u32(body, pos)
-    pos += 4
-    names = []
-    for _ in range(count):
-        pos = _align(pos, 4)
-        (n,) = u32(body, pos)
-        names.append(bytes(body[pos + 4:pos + 4 + n - 1]).decode())
-        pos += 4 + n
-    arrays = []
-    for _ in range(3):
-        n, data, count, pos = _f64_sequence(body, pos)
-        arrays.append((n, data, count))
-    return names, arrays, pos + 4
-
-
-def _f64_sequence(body, pos):
-    """
-    Locate a CDR float64 sequence at ``pos`` of ``body``.
-
-    ``body`` is the message after its 4-byte encapsulation header. Returns (length, data
-    offset, length offset, position after it), the offsets counted in the whole message.
-    """
-    pos = _align(pos, 4)
-    (n,) = struct.unpack_from('<I', body, pos)
-    count_pos = pos
-    pos += 4
-    if n:
-        pos = _align(pos, 8)
-    if pos + 8 * n > len(body):
-        raise struct.error('array exceeds message')
-    return n, pos + 4, count_pos + 4, pos + 8 * n
-
-
-def _cmd_layout(raw):
-    """Offsets of a little-endian Float64MultiArray: (first label, data count, offset)."""
-    u32 = struct.Struct('<I').unpack_from
-    body = memoryview(raw)[4:]
-    pos = 0
-    (ndim,) = u32(body, pos)
-    pos += 4
-    label = ''
-    for i in range(ndim):
-        pos = _align(pos, 4)
-        (n,) = u32(body, pos)
-        if i == 0:
-            label = bytes(body[pos + 4:pos + 4 + n - 1]).decode(errors='replace')
-        pos += 4 + n
-        pos = _align(pos, 4) + 8
-    pos = _align(pos, 4) + 4          # data_offset
-    n, data, count, _ = _f64_sequence(body, pos)
-    return label, n, data, count
-
-
 def _stack(raws, length):
     return np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(len(raws), length)
 
@@ -165,8 +103,8 @@ def decode_joint_states(msgs, joints, ts):
             slow.extend(idx.tolist())
             continue
         try:
-            names, arrays, end = _js_layout(first)
-        except struct.error:
+            names, arrays, _ = joint_state_layout(first)
+        except CdrError:
             slow.extend(idx.tolist())
             continue
         a = _stack([raws[i] for i in idx], len(first))
@@ -186,7 +124,7 @@ def decode_joint_states(msgs, joints, ts):
         secs = np.ascontiguousarray(a[:, 4:8]).view('<i4')[:, 0].astype(np.int64)
         nsec = np.ascontiguousarray(a[:, 8:12]).view('<u4')[:, 0].astype(np.int64)
         stamp[rows] = secs * 1_000_000_000 + nsec
-        for k, (count, off, _) in enumerate(arrays):
+        for k, (count, off, _) in enumerate(arrays):  # (count, data, count's offset)
             if count == len(names):      # else (malformed or empty): NaN, warned below
                 out[k, rows] = _f64_cols(a, off, count)[:, cols]
         ok[rows] = True
@@ -219,10 +157,11 @@ def decode_commands(msgs, ts):
             slow.extend(idx.tolist())
             continue
         try:
-            label, count, off, cpos = _cmd_layout(first)
-        except struct.error:
+            label, count, off, cpos = multi_array_layout(first)
+        except CdrError:
             slow.extend(idx.tolist())
             continue
+        label = label or ''
         a = _stack([raws[i] for i in idx], len(first))
         # Labels differ per message (they name the state stamp); the count must agree and
         # the label length is implied by the equal message length and dimension count.
@@ -262,44 +201,38 @@ def _trajectory_with_slack(raw):
     """
     from types import SimpleNamespace
     if len(raw) < 16 or raw[:2] != b'\x00\x01':
-        raise struct.error('not little-endian CDR')
-    body = memoryview(raw)[4:]
+        raise CdrError('not little-endian CDR')
     u32 = struct.Struct('<I').unpack_from
 
-    def string(pos):
-        pos = _align(pos, 4)
-        (n,) = u32(body, pos)
-        return bytes(body[pos + 4:pos + 3 + n]).decode(), pos + 4 + n
+    def string(o):                              # payload offsets, as the codec's
+        start, end = string_span(raw, o)
+        return bytes(raw[4 + start:4 + end]).decode(), end + 1
 
-    def doubles(pos):
-        pos = _align(pos, 4)
-        (n,) = u32(body, pos)
-        pos = _align(pos + 4, 8) if n else pos + 4
-        if pos + 8 * n > len(body):
-            raise struct.error('array exceeds message')
-        return np.frombuffer(body[pos:pos + 8 * n], dtype='<f8'), pos + 8 * n
+    def doubles(o):
+        n, data, _, end = sequence_span(raw, o)
+        return np.frombuffer(raw[4 + data:4 + data + 8 * n], dtype='<f8'), end
 
-    sec, nsec = struct.unpack_from('<iI', body, 0)
-    _, pos = string(8)
-    pos = _align(pos, 4)
-    (count,) = u32(body, pos)
+    sec, nsec = struct.unpack_from('<iI', raw, 4)
+    _, o = string(8)
+    o += -o & 3
+    (count,) = u32(raw, 4 + o)
     names = []
-    pos += 4
+    o += 4
     for _ in range(count):
-        name, pos = string(pos)
+        name, o = string(o)
         names.append(name)
-    pos = _align(pos, 4)
-    (count,) = u32(body, pos)
-    pos += 4
+    o += -o & 3
+    (count,) = u32(raw, 4 + o)
+    o += 4
     points = []
     for _ in range(count):
         arrays = []
         for _ in range(4):
-            values, pos = doubles(pos)
+            values, o = doubles(o)
             arrays.append(values)
-        pos = _align(pos, 4)
-        t_sec, t_nsec = struct.unpack_from('<iI', body, pos)
-        pos += 8
+        o += -o & 3
+        t_sec, t_nsec = struct.unpack_from('<iI', raw, 4 + o)
+        o += 8
         points.append(SimpleNamespace(positions=arrays[0], time_from_start=SimpleNamespace(
             sec=t_sec, nanosec=t_nsec)))
     return SimpleNamespace(header=SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nsec)),
@@ -313,7 +246,7 @@ def _trajectory(raw, ts):
     except BagError:
         try:
             return _trajectory_with_slack(bytes(raw))
-        except (struct.error, UnicodeDecodeError):
+        except (CdrError, struct.error, UnicodeDecodeError):
             pass
         raise
 

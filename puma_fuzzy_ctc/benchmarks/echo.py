@@ -17,7 +17,9 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from puma_fuzzy_ctc.graph.schema import EXECUTORS
 
 from puma_fuzzy_ctc.wire import STATE_TOPIC, stamp_tag
-from puma_fuzzy_ctc.nodes._common import latest_qos, main_for, realtime_qos, stamp_ns
+from puma_fuzzy_ctc.nodes.convert import stamp_ns
+from puma_fuzzy_ctc.nodes.qos import latest_qos, realtime_qos
+from puma_fuzzy_ctc.nodes.spin import main_for
 
 __all__ = ['EchoNode', 'main', 'ECHO_TOPIC']
 

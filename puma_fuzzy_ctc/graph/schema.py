@@ -31,6 +31,7 @@ __all__ = ['ParamSpec', 'PlantConfig', 'ControllerConfig', 'ReferenceConfig', 'C
            'EXECUTORS', 'POSITION_LIMITS']
 
 CLOCKS = ('realtime', 'lockstep')
+COMMAND_SEMANTICS = ('drive', 'forward')   # the plant's (docs/ros.md, "The forward plant")
 EXECUTORS = ('events', 'single_threaded')
 
 
@@ -63,14 +64,7 @@ class PlantConfig(SchemaConfig):
     """
     Parameters of the ``plant`` node (the simulated PUMA-560 and its driver).
 
-    Notes
-    -----
-    Safe reaction: when no command newer than ``command_timeout`` is at hand (realtime),
-    or none arrived within ``lockstep_timeout`` (lockstep), the drive brakes and holds, as
-    a real drive does on command loss: its own gravity torque G(q) plus a PD hold
-    (``hold_kp``, ``hold_kd``) about the pose latched at the onset, clamped to
-    ``torque_limits`` (`puma_fuzzy_ctc.simulation.drive`); it never applies zero torque.
-
+    The safe reaction (drive semantics) and the forward semantics: nodes/plant.py.
     """
 
     joints: tuple = DEFAULT_JOINTS
@@ -83,6 +77,8 @@ class PlantConfig(SchemaConfig):
     initial_velocity: tuple = (0.0, 0.0, 0.0)
     command_timeout: float = 0.02
     lockstep_timeout: float = 1.0
+    command_semantics: str = 'drive'
+    pause_states: bool = False
     torque_limits: tuple = TORQUE_LIMITS
     position_lower_limits: tuple = tuple(lo for lo, _ in POSITION_LIMITS)
     position_upper_limits: tuple = tuple(hi for _, hi in POSITION_LIMITS)
@@ -123,6 +119,11 @@ class PlantConfig(SchemaConfig):
         ParamSpec('lockstep_timeout', 1.0, 'lockstep: wall time (s) to wait for the command '
                   'of the last state before stepping with the safe reaction', low=1e-3,
                   high=60.0),
+        ParamSpec('command_semantics', 'drive', 'drive: the safe reaction after '
+                  'command_timeout; forward: ros2_control\'s effort controller (the last '
+                  'command for ever, no brake; realtime only; docs/ros.md)',
+                  choices=COMMAND_SEMANTICS, read_only=True),
+        ParamSpec('pause_states', False, 'test hook: no joint_states while the arm moves'),
         ParamSpec('torque_limits', tuple(TORQUE_LIMITS), 'the drive\'s torque limits, N m: '
                   'any command (or hold) beyond them is clamped, counted as clamped_commands',
                   length=3, low=1e-6, high=1e4),
@@ -169,6 +170,9 @@ class PlantConfig(SchemaConfig):
     def _validate_more(self):
         check_joints(self.joints)
         check_ros_name(self.effort_controller)
+        if self.command_semantics == 'forward' and self.clock != 'realtime':
+            raise UserError(f'parameter \'command_semantics\' forward needs clock realtime '
+                            f'(ros2_control runs on its own clock); got {self.clock!r}')
         if self.command_timeout < self.dt:
             raise UserError(f'parameter \'command_timeout\' must be at least one tick '
                             f'(1/rate_hz = {self.dt:g} s); got {self.command_timeout!r}')
@@ -229,6 +233,7 @@ class ControllerConfig(SchemaConfig):
     gains_lyapunov_ku: tuple = default_gains('lyapunov').ku
     diagnostics_rate_hz: float = 1.0
     state_timeout: float = 0.1
+    hold_rate_hz: float = 20.0
     max_state_age: float = 0.5
     effort_controller: str = DEFAULT_EFFORT_CONTROLLER
     joint_offsets: tuple = (0.0, 0.0, 0.0)
@@ -261,10 +266,12 @@ class ControllerConfig(SchemaConfig):
         ParamSpec('diagnostics_rate_hz', 1.0, 'rate of the controller\'s /diagnostics (compute '
                   'time per tick), Hz', low=0.1, high=100.0, read_only=True),
         ParamSpec('state_timeout', 0.1, 'watchdog, s of wall time: without a valid '
-                  '/joint_states for this long the controller stops commanding (the plant\'s '
-                  'drive then holds against gravity) and reports state_stale; until then a '
-                  'rejected state is answered with the last good command (at least 20 ms: '
-                  'the watchdog runs at 4 / state_timeout)', low=0.02, high=10.0),
+                  '/joint_states for this long the controller reports state_stale and '
+                  'commands the gravity hold G(q) of the last good state (checked every '
+                  '5 ms); until then a rejected state is answered with the last good command',
+                  low=0.02, high=10.0),
+        ParamSpec('hold_rate_hz', 20.0, 'while stale, the gravity hold is repeated at this '
+                  'rate, Hz', low=10.0, high=200.0),
         ParamSpec('max_state_age', 0.5, 'a state whose stamp is further than this (s) from '
                   'the controller\'s clock, in the past or the future, is rejected',
                   low=1e-3, high=3600.0),

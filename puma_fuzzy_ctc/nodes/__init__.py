@@ -9,6 +9,7 @@ and the input gate (`puma_fuzzy_ctc.control`). The glue they share is one module
 concept: `parameters` (schema-declared parameters), `managed` (lifecycle nodes), `qos`,
 `spin` (executors, ``main_for``), `convert` (messages), `histogram`, `realtime`
 (thread priority, memory locking, CPU affinity), `ticker` (the plant's deadline thread) and
-`controller_state` (the live reference/error/output stream); `_common` re-exports them for
-older imports.
+`controller_state` (the live reference/error/output stream), `plant_io` (the plant's
+command intake and status). The CDR codec of the loop's messages is
+`puma_fuzzy_ctc.bags.codec`, shared with the bag reader.
 """

@@ -12,9 +12,9 @@ ignores the label).
 A managed node (docs/ros.md, Lifecycle): ``configure`` builds the law and loads its
 compiled kernels and creates the topics; only an *active* controller answers states (rclpy
 has no lifecycle subscription, so ``_on_state`` checks); ``deactivate`` and shutdown end
-with one last command, the gravity hold G(q) of the last good state, the least harmful
-command a JointGroupEffortController (no timeout) can be left with. ``autostart`` (default
-true) configures and activates at start.
+with the gravity hold G(q) of the last good state, sent `HOLD_REPEATS` times
+`HOLD_SPACING_S` apart, the least harmful command a JointGroupEffortController (no
+timeout) can be left with. ``autostart`` (default true) configures and activates at start.
 
 A trajectory stamped zero starts at the first state the controller uses it for; otherwise
 at its stamp. Until a trajectory arrives the controller sends nothing (the plant then holds
@@ -28,10 +28,12 @@ later than the last good state's and within ``max_state_age`` of the controller'
 A rejected state is counted by reason (``rejected_<reason>``, in the diagnostics), warned
 about at most once per second, and answered with the last good command (unchanged, still
 naming its own state) while the last good state is younger than ``state_timeout``; after
-that the controller sends nothing, so the plant's drive holds against gravity. The
-watchdog reports ``state_stale`` when no good state came for ``state_timeout``; the next
-good state resumes control. A trajectory that lacks a joint or is not a valid
-reference is refused and the previous one kept.
+that the controller is stale (``state_stale``; a timer checks every `STALE_CHECK_S`) and
+publishes the gravity hold G(q) of the last good state (driver order and signs), repeated
+at ``hold_rate_hz`` while stale; the next good state resumes control with the law's own
+torque. The decisions are `puma_fuzzy_ctc.control.step`'s; this node decodes and encodes.
+A trajectory that lacks a joint or is not a valid reference is refused and the previous
+one kept.
 """
 
 import sys
@@ -59,12 +61,21 @@ from puma_fuzzy_ctc.nodes.histogram import Histogram
 from puma_fuzzy_ctc.nodes.qos import realtime_qos, trajectory_qos
 from puma_fuzzy_ctc.nodes.spin import main_for
 from puma_fuzzy_ctc.nodes.throttle import Throttle
-from puma_fuzzy_ctc.nodes.cdr import CdrError, decode_joint_state, encode_float64_multi_array
+from puma_fuzzy_ctc.bags.codec import CdrError, decode_joint_state, encode_float64_multi_array
 from puma_fuzzy_ctc.nodes.controller_state import ControllerStatePublisher
 from puma_fuzzy_ctc.nodes.managed import ManagedNode
 from puma_fuzzy_ctc.nodes.qos import AdaptiveSubscription
 
-__all__ = ['ControllerNode', 'main']
+__all__ = ['ControllerNode', 'main', 'HOLD_REPEATS', 'HOLD_SPACING_S', 'STALE_CHECK_S']
+
+#: Final holds (deactivate, shutdown): sent this many times, this far apart, so that a
+#: best-effort reader of depth 1 (a JointGroupEffortController's) that misses one gets
+#: the next; nothing acknowledges them. 5 x 10 ms hold the executor 40 ms, once.
+HOLD_REPEATS = 5
+HOLD_SPACING_S = 0.01
+#: Period of the stale check (steady clock): a law torque stays the last command for at
+#: most ``state_timeout`` plus this plus the executor's latency (the bar: + 10 ms).
+STALE_CHECK_S = 0.005
 
 
 class ControllerNode(ManagedNode):
@@ -78,7 +89,9 @@ class ControllerNode(ManagedNode):
         self._live = None            # the ~/controller_state stream
         self._subs = []
         # the node's own counts; the step's (control/step.py) carry over a configure
-        self.n = {'rejected_trajectories': 0, 'inactive_states': 0}
+        self.n = {'rejected_trajectories': 0, 'inactive_states': 0,
+                  # the stale check's own measure: last good state to the first hold, ms
+                  'stale_hold_after_ms': 0.0}
         self._step_n = dict.fromkeys(COUNTS, 0)
         self._warn_rejected = Throttle(1.0)
         # compute: wall time (includes preemption); compute_cpu: this thread's CPU time, the
@@ -102,20 +115,20 @@ class ControllerNode(ManagedNode):
         z = [0.0, 0.0, 0.0]
         self._ctrl.compute(z, z, z, z, z)  # load the compiled kernels before the first state
         self._arm.gravity(z)
-        # commands go out as CDR bytes (nodes/cdr.py); the last one is kept for a re-send
+        # commands go out as CDR bytes (bags/codec.py); the last one is kept for a re-send
         self._cmd = None
         self._label = ''             # the last command's label (the state it answered)
         # gate, joint map both ways, reference, law, resend and stale policy
         self._step = ControlStep(self._ctrl, self._arm, c.joints, c.max_state_age,
                                  JointMap(c.joint_offsets, c.joint_signs),
-                                 int(c.state_timeout * 1e9), 0)
+                                 int(c.state_timeout * 1e9), int(1e9 / c.hold_rate_hz))
         self._step.n = self._step_n
         self._clock = self.get_clock()
         self._live = ControllerStatePublisher(self, c.joints, c.controller_state_rate_hz)
         self._pub = self.create_publisher(Float64MultiArray, command_topic(c.effort_controller),
                                           realtime_qos())
         # reliable or best effort, as the state publishers offer (a sensor-style driver)
-        # states come in as CDR bytes, decoded by nodes/cdr.py (not by rclpy: about 4 x
+        # states come in as CDR bytes, decoded by bags/codec.py (not by rclpy: about 4 x
         # cheaper, docs/benchmarks.md)
         self._state_sub = AdaptiveSubscription(self, JointState, STATE_TOPIC, self._on_state,
                                                raw=True)
@@ -124,8 +137,7 @@ class ControllerNode(ManagedNode):
             self.create_subscription(JointTrajectory, TRAJECTORY_TOPIC, self._on_trajectory,
                                      trajectory_qos(), raw=True)]
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._watchdog_timer = self.create_timer(c.state_timeout / 4, self._watchdog,
-                                                 clock=steady)
+        self._watchdog_timer = self.create_timer(STALE_CHECK_S, self._watchdog, clock=steady)
         if self._diag_timer.timer_period_ns != int(1e9 / c.diagnostics_rate_hz):
             self.destroy_timer(self._diag_timer)
             self._diag_timer = self.create_timer(1.0 / c.diagnostics_rate_hz,
@@ -139,7 +151,10 @@ class ControllerNode(ManagedNode):
 
     def deactivate(self):
         """Stop commanding; the last command sent is the gravity hold of the last state."""
-        self._send_hold()
+        for k in range(HOLD_REPEATS):
+            if k:
+                time.sleep(HOLD_SPACING_S)
+            self._send_hold(log=k == 0)
         self._step.restart()
 
     def cleanup(self):
@@ -161,9 +176,9 @@ class ControllerNode(ManagedNode):
             self._live = None
         self._ctrl = self._step = None
 
-    def _send_hold(self):
+    def _send_hold(self, data=None, log=True):
         """
-        Publish G(q) of the last good state, clamped to ``torque_limits``.
+        Publish ``data``, or G(q) of the last good state clamped to ``torque_limits``.
 
         The least harmful last command the ros2_control stack allows: a
         JointGroupEffortController keeps applying the last command it got (it has no
@@ -171,13 +186,15 @@ class ControllerNode(ManagedNode):
         pushing it with a stale control law's torque; silence would keep that stale torque,
         and zero would let the arm fall. The label names the state it was computed from.
         """
-        data = self._step.hold() if self._step is not None and self._pub is not None else None
+        if data is None and self._step is not None and self._pub is not None:
+            data = self._step.hold()
         if data is None:
             return
         self._cmd = encode_float64_multi_array(data, self._label)
         self._pub.publish(self._cmd)
-        self.get_logger().info('last command: gravity hold G(q) of the last state '
-                               f'{[round(x, 3) for x in data]} N m')
+        if log:
+            self.get_logger().info('command: gravity hold G(q) of the last good state '
+                                   f'{[round(x, 3) for x in data]} N m')
 
     def apply_config(self, old, new):
         if self._ctrl is None:  # unconfigured: configure reads the parameters
@@ -194,12 +211,7 @@ class ControllerNode(ManagedNode):
         self._ctrl.limits = np.array(new.torque_limits, dtype=float)
         self._step.gate.set_max_age(new.max_state_age)
         self._step.timeout_ns = int(new.state_timeout * 1e9)
-        if new.state_timeout != old.state_timeout:
-            self._watchdog_timer.cancel()
-            self.destroy_timer(self._watchdog_timer)
-            self._watchdog_timer = self.create_timer(
-                new.state_timeout / 4, self._watchdog,
-                clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._step.hold_period_ns = int(1e9 / new.hold_rate_hz)
 
     def _on_trajectory(self, raw):
         # rclpy decodes about 50 000 points a second, inside this executor: a message over
@@ -245,14 +257,22 @@ class ControllerNode(ManagedNode):
                                   f'{n["rejected_states"]} rejected so far')
 
     def _watchdog(self):
-        if self._step.stale:
+        """Every `STALE_CHECK_S`: go stale and hold, repeat the hold (control/step.py)."""
+        if not self.active:
             return
-        self._step.tick(time.monotonic_ns())
-        if self._step.stale:
+        step = self._step
+        onset = not step.stale
+        mono = time.monotonic_ns()
+        hold = step.tick(mono)
+        if hold is None:
+            return
+        self._send_hold(hold, log=onset)
+        if onset:
+            self.n['stale_hold_after_ms'] = (mono - step.good_mono) * 1e-6
             self.get_logger().warning(
-                f'no valid joint_states for {self.config.state_timeout:g} s: commands stop '
-                '(the drive holds against gravity) until a valid state arrives',
-                throttle_duration_sec=1.0)
+                f'no valid joint_states for {self.config.state_timeout:g} s: gravity hold '
+                f'of the last good state, repeated at {self.config.hold_rate_hz:g} Hz, '
+                'until a valid state arrives', throttle_duration_sec=1.0)
 
     def _on_state(self, raw):
         if not self.active:  # rclpy has no lifecycle subscription: gated here

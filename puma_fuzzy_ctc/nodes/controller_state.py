@@ -14,13 +14,13 @@ JTC's ``feedback`` is ``joint_states`` itself. Reference and error are in the mo
 angles (those of the desired trajectory); with ``joint_signs`` the output carries the signs,
 as the command does. The stream is decimated in stamp time to ``controller_state_rate_hz``
 (default 100 Hz; 0: off), so a lockstep run publishes the same cycles every time. The
-messages go out as CDR bytes (`puma_fuzzy_ctc.nodes.cdr`): three message objects took
+messages go out as CDR bytes (`puma_fuzzy_ctc.bags.codec`): three message objects took
 about 200 us of the thread that answers the states.
 """
 
 from sensor_msgs.msg import JointState
 
-from puma_fuzzy_ctc.nodes.cdr import JointStateEncoder
+from puma_fuzzy_ctc.bags.codec import JointStateEncoder
 from puma_fuzzy_ctc.nodes.qos import realtime_qos
 from puma_fuzzy_ctc.wire import CONTROLLER_STATE_PARTS, CONTROLLER_STATE_PREFIX
 

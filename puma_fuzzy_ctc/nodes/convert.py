@@ -11,7 +11,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from puma_fuzzy_ctc.control.reference import Reference
 from puma_fuzzy_ctc.errors import UserError
-from puma_fuzzy_ctc.nodes.cdr import encode_diagnostic_array
+from puma_fuzzy_ctc.bags.codec import encode_diagnostic_array
 from puma_fuzzy_ctc.wire import status_name
 
 __all__ = ['reference_to_trajectory', 'trajectory_to_reference', 'stamp_ns',
@@ -86,7 +86,7 @@ def diagnostic_array(node, task, level, message, values, device, stamp):
     The status is named ``"<node name>: <task>"``; its values start with ``node`` (the
     fully qualified node name), then ``values`` (floats with 6 significant digits).
     ``level`` is a ``DiagnosticStatus`` level (its byte or an int), ``stamp`` integer ns
-    or a ``builtin_interfaces/Time``. The bytes (`puma_fuzzy_ctc.nodes.cdr`) go to
+    or a ``builtin_interfaces/Time``. The bytes (`puma_fuzzy_ctc.bags.codec`) go to
     ``Publisher.publish`` as they are: building the message objects took 280 us for the
     plant's 60 values, in a thread the 1 kHz loop shares.
     """

@@ -63,7 +63,7 @@ class ManagedNode(SchemaParameters, LifecycleNode):
         the interpreter's teardown (after a signal, `main_for`) then leaves the
         participant's shared-memory segment behind in /dev/shm.
         """
-        if self.configured:  # after close(): the last command has been acknowledged
+        if self.configured:  # after close(): the final holds went out (reliable readers acked)
             self.cleanup()     # destroys the handles no executor tracks (the polled reader)
             self.configured = False
         super().destroy_node()
@@ -197,7 +197,13 @@ class ManagedNode(SchemaParameters, LifecycleNode):
         return _OK
 
     def close(self, timeout=0.5):
-        """Before exit: shut down (an active node deactivates), wait for acknowledgements."""
+        """
+        Before exit: shut down (an active node deactivates), wait for acknowledgements.
+
+        Only reliable subscribers acknowledge; a best-effort reader (a
+        JointGroupEffortController's) acknowledges nothing, which is why the controller
+        sends its final hold several times (nodes/controller.py, `HOLD_REPEATS`).
+        """
         if self.lifecycle_state() != 'finalized':
             self.trigger_shutdown()
         self.wait_acknowledged(timeout)

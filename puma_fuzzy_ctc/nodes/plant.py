@@ -29,48 +29,50 @@ activates as soon as the condition holds. Clocks (``clock`` parameter):
 
 This node converts messages and keeps time; what it does with a command (validity,
 freshness, timeout, catch-up, hold, the counts) is decided by
-`puma_fuzzy_ctc.simulation.command_watch`, and the drive itself (torque clamp to
-``torque_limits``, hard stops at ``position_lower_limits`` / ``position_upper_limits``, the
-safe reaction) is `puma_fuzzy_ctc.simulation.drive`, the same code the offline simulation
-runs. Safe reaction: without a command newer than ``command_timeout`` (or on a lockstep
-timeout) the drive brakes and holds: gravity compensation G(q) plus a PD hold
-(``hold_kp``, ``hold_kd``) about the pose latched when the commands stopped, clamped to the
-torque limits. It never applies zero torque.
+`puma_fuzzy_ctc.simulation.command_watch`, the drive (torque clamp, hard stops, safe
+reaction) is `puma_fuzzy_ctc.simulation.drive`, the offline simulation's; the commands'
+intake and what it reports are `puma_fuzzy_ctc.nodes.plant_io`. ``command_semantics``
+(docs/ros.md):
+
+* ``drive`` (default): without a command newer than ``command_timeout`` (or on a lockstep
+  timeout) the drive brakes and holds: G(q) plus a PD hold (``hold_kp``, ``hold_kd``)
+  about the pose latched when the commands stopped, clamped. It never applies zero torque.
+* ``forward``: ros2_control's JointGroupEffortController in front of the arm: the last
+  command applied for ever (no timeout, no brake), read best effort with depth 1, zero
+  effort on deactivation and until the first command, and a command of the wrong length
+  deactivates the plant (as the controller manager deactivates a failing controller).
+
+``pause_states`` (a test hook) stops publishing ``joint_states`` while the arm moves on.
 """
 
 import sys
 import time
-from pathlib import Path
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
+from rclpy.qos import ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray
 
 from puma_fuzzy_ctc.graph.schema import PlantConfig
 
-from puma_fuzzy_ctc.resources import urdf_path
-from puma_fuzzy_ctc.wire import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, ROBOT_DESCRIPTION_TOPIC,
-                                 STATE_TOPIC, command_topic, parse_stamp_tag)
+from puma_fuzzy_ctc.wire import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, STATE_TOPIC,
+                                 command_topic)
 from puma_fuzzy_ctc.model.params import load_parameter_set
 from puma_fuzzy_ctc.simulation.command_watch import CommandWatch
 from puma_fuzzy_ctc.simulation.drive import Drive, Plant
-from puma_fuzzy_ctc.nodes.convert import diagnostic_array
-from puma_fuzzy_ctc.nodes.histogram import Histogram
-from puma_fuzzy_ctc.nodes.qos import latest_qos, realtime_qos
+from puma_fuzzy_ctc.nodes.plant_io import PlantIO
+from puma_fuzzy_ctc.nodes.qos import (AdaptiveSubscription, PolledSubscription, latest_qos,
+                                      realtime_qos)
 from puma_fuzzy_ctc.nodes.spin import main_for
-from puma_fuzzy_ctc.nodes.throttle import Throttle
-from puma_fuzzy_ctc.nodes.cdr import (CdrError, JointStateEncoder, decode_float64_multi_array,
-                                      encode_clock)
+from puma_fuzzy_ctc.bags.codec import JointStateEncoder, encode_clock
 from puma_fuzzy_ctc.nodes.managed import ManagedNode, TransitionCallbackReturn
-from puma_fuzzy_ctc.nodes.qos import AdaptiveSubscription, latched_qos
 from puma_fuzzy_ctc.nodes.ticker import DeadlineLoop
 
 __all__ = ['PlantNode', 'main']
 
 _NS = 1_000_000_000
-_RING_MASK = 255
 #: The interpreter's switch interval in a realtime plant (Python's default: 5 ms). The tick
 #: thread shares the interpreter lock with the executor's thread; when that thread runs
 #: Python (the diagnostics: 0.2 ms hot, 0.7 ms in the running loop), a woken tick waited
@@ -81,7 +83,7 @@ SWITCH_INTERVAL_S = 1e-4
 _OK = TransitionCallbackReturn.SUCCESS
 
 
-class PlantNode(ManagedNode):
+class PlantNode(PlantIO, ManagedNode):
     """ROS shell around `puma_fuzzy_ctc.simulation.drive.Plant`, a managed node."""
 
     CONFIG = PlantConfig
@@ -96,13 +98,9 @@ class PlantNode(ManagedNode):
         self.n = {'cycles': 0}
         # what is done with the commands (freshness, timeout, catch-up, hold) and its counts
         self._watch = CommandWatch(1, 1)
-        self._warn_bad_command = Throttle(1.0)
-        self.h = {'period': Histogram(10_000, 20_000), 'command_age': Histogram(10_000, 20_000),
-                  'rtt': Histogram(10_000, 20_000), 'probe_rtt': Histogram(10_000, 20_000),
-                  'lockstep_wait': Histogram(10_000, 100_000),
-                  'lockstep_step': Histogram(10_000, 100_000),
-                  # the state's publish call: where the middleware can hold the tick
-                  'publish': Histogram(10_000, 2_000)}
+        self._paused = False       # pause_states: the test hook of a stalled state stream
+        self._fault = None         # forward: why the effort controller must deactivate
+        self.init_io()
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._ros_clock = self.get_clock()
         # diagnostics in every lifecycle state (they report it)
@@ -130,18 +128,29 @@ class PlantNode(ManagedNode):
         self._dt_ns = int(round(c.dt * _NS))
         self._max_steps = int(round(c.duration / c.dt)) if c.duration > 0 else -1
         self._lock_timeout_ns = int(c.lockstep_timeout * _NS)
-        self._watch.configure(self._dt_ns, int(c.command_timeout * _NS))
+        self._forward = c.command_semantics == 'forward'
+        self._watch.configure(self._dt_ns, int(c.command_timeout * _NS), held=self._forward)
         self._watch.reset(0)
-        # states, commands and /clock go out and come in as CDR bytes (nodes/cdr.py)
+        self._paused = c.pause_states
+        # states, commands and /clock go out and come in as CDR bytes (bags/codec.py)
         self._encoder = JointStateEncoder(list(c.joints))
         self._last_stamp = None   # stamp of the last published state, ns
         self._last_pub = 0        # wall time of the last publication (perf ns)
         self._last_tick = 0
         self._t0 = 0              # ROS time of step 0, ns: the stamps
         self._t0_mono = 0         # monotonic time of step 0, ns: the deadlines
-        self._ring_stamp = [None] * (_RING_MASK + 1)
-        self._ring_pub = [0] * (_RING_MASK + 1)
-        self._holding = False
+        self.reset_ring()
+        self._create_topics(c)
+        self._publish_description(c.description_file)
+        self.get_logger().info(
+            f'plant configured: clock={c.clock}, {c.command_semantics} semantics, '
+            f'{c.rate_hz:g} Hz, parameter set '
+            f'{pset.name}{"" if c.uncertainty_seed < 0 else f" draw {c.uncertainty_seed}"}; '
+            f'activates once {STATE_TOPIC} has {c.start_min_subscribers} subscriber(s)'
+            f'{" and a command publisher is matched" if self._lockstep else ""}')
+
+    def _create_topics(self, c):
+        """Create the state, /clock and command topics, the timers and the tick thread."""
         pub, sub, timer = self.destroy_publisher, self.destroy_subscription, self.destroy_timer
         self._pub = self.create_publisher(JointState, STATE_TOPIC, realtime_qos())
         self._entities = [(pub, self._pub)]
@@ -150,10 +159,18 @@ class PlantNode(ManagedNode):
             self._entities.append((pub, self._clock_pub))
         self._command_topic = command_topic(c.effort_controller)
         # reliable or best effort, as the command publishers offer; in realtime the tick
-        # takes the newest command itself (no executor callback)
-        self._cmd_sub = AdaptiveSubscription(self, Float64MultiArray, self._command_topic,
-                                             self._on_command if self._lockstep else None,
-                                             raw=True)
+        # takes the newest command itself (no executor callback). Forward: best effort,
+        # depth 1, as a JointGroupEffortController's reader (SystemDefaultsQoS, Fast DDS)
+        if self._forward:
+            self._cmd_sub = PolledSubscription(self, Float64MultiArray, self._command_topic,
+                                               latest_qos(ReliabilityPolicy.BEST_EFFORT),
+                                               raw=True)
+            self._entities.append((timer, self.create_timer(0.02, self._deactivate_on_fault,
+                                                            clock=self._steady)))
+        else:
+            self._cmd_sub = AdaptiveSubscription(
+                self, Float64MultiArray, self._command_topic,
+                self._on_command if self._lockstep else None, raw=True)
         self._entities.append((lambda s: s.destroy(), self._cmd_sub))
         if c.probe_topic:
             self._entities.append((sub, self.create_subscription(
@@ -164,27 +181,6 @@ class PlantNode(ManagedNode):
         else:  # the tick on its own thread, absolute deadlines (nodes/ticker.py)
             sys.setswitchinterval(SWITCH_INTERVAL_S)
             self._loop = DeadlineLoop(self._dt_ns, self._tick, 'plant_tick').start()
-        self._publish_description(c.description_file)
-        self.get_logger().info(
-            f'plant configured: clock={c.clock}, {c.rate_hz:g} Hz, parameter set '
-            f'{pset.name}{"" if c.uncertainty_seed < 0 else f" draw {c.uncertainty_seed}"}; '
-            f'activates once {STATE_TOPIC} has {c.start_min_subscribers} subscriber(s)'
-            f'{" and a command publisher is matched" if self._lockstep else ""}')
-
-    def _publish_description(self, setting):
-        """Publish the URDF on ``robot_description`` (latched), unless ``setting`` is none."""
-        if setting == 'none':
-            return
-        try:
-            path = Path(setting) if setting else urdf_path()
-            text = path.read_text()
-        except OSError as exc:  # FileNotFoundError included
-            self.get_logger().warning(f'not publishing {ROBOT_DESCRIPTION_TOPIC}: {exc}')
-            return
-        pub = self.create_publisher(String, ROBOT_DESCRIPTION_TOPIC, latched_qos())
-        self._entities.append((self.destroy_publisher, pub))
-        pub.publish(String(data=text))
-        self.get_logger().info(f'{ROBOT_DESCRIPTION_TOPIC}: {path} ({len(text)} characters)')
 
     def cleanup(self):
         """Stop the tick, destroy the topics and timers; the next configure builds a fresh arm."""
@@ -245,7 +241,15 @@ class PlantNode(ManagedNode):
             self._loop.align(self._t0_mono)
 
     def deactivate(self):
-        """Stop stepping and publishing; the arm's state is kept for a later activate."""
+        """
+        Stop stepping and publishing; the arm's state is kept for a later activate.
+
+        Forward semantics: the effort controller's deactivation writes zero effort, the
+        command (kept, and applied after a later activation) until a new one comes.
+        """
+        if self._forward and self._plant is not None:
+            self._watch.reset(time.time_ns())
+            self._plant.applied[:] = 0.0
 
     def autostart_activate(self):
         """Try to activate every 50 ms until the start condition holds."""
@@ -258,9 +262,14 @@ class PlantNode(ManagedNode):
     def apply_config(self, old, new):
         if self._plant is None:  # unconfigured: configure reads the parameters
             return
-        self._watch.configure(self._dt_ns, int(new.command_timeout * _NS))
+        self._watch.configure(self._dt_ns, int(new.command_timeout * _NS), self._forward)
         self._lock_timeout_ns = int(new.lockstep_timeout * _NS)
         self._plant.set_drive(_drive(new))
+        if new.pause_states != self._paused:
+            self._paused = new.pause_states
+            self.get_logger().warning(f'test hook pause_states={new.pause_states}: '
+                                      f'{"no" if self._paused else "publishing"} joint_states '
+                                      '(the arm keeps moving)')
 
     def _now(self):
         """ROS time, ns: the system clock unless sim time is active (0.1 us, not 6 us)."""
@@ -332,109 +341,12 @@ class PlantNode(ManagedNode):
                 self.h['lockstep_step'].add(now - self._last_pub)
             self._last_pub = now
         else:  # publication times of recent states, for the round trip
-            k = self.n['cycles'] & _RING_MASK
-            self._ring_stamp[k] = stamp
-            self._ring_pub[k] = time.time_ns()  # the clock of DDS's receive times
+            self.remember_publication(stamp)
+        if self._paused:  # the test hook: a stalled state stream, the arm moves on
+            return
         t0 = time.perf_counter_ns()
         self._pub.publish(data)
         self.h['publish'].add(time.perf_counter_ns() - t0)
-
-    def _decode(self, raw):
-        """Return (values, the stamp its label names or None) of a command's bytes."""
-        try:
-            data, label = decode_float64_multi_array(raw)
-        except CdrError:
-            return None, None
-        return data, (parse_stamp_tag(label) if label is not None else None)
-
-    def _warn_if_bad(self, before):
-        if self._watch.n['bad_commands'] > before and self._warn_bad_command():
-            self.get_logger().warning('ignoring a command that is not 3 finite numbers '
-                                      f'({self._watch.n["bad_commands"]} so far)')
-
-    def _on_command(self, msg):
-        """Lockstep: step once the command for the last state comes (the executor's callback)."""
-        if not self.active:  # rclpy has no lifecycle subscription: gated here
-            self._watch.n['inactive_commands'] += 1
-            return
-        data, tag = self._decode(msg)
-        bad = self._watch.n['bad_commands']
-        watch = self._watch
-        # a finished plant checks the command (counted if bad) but pairs nothing
-        tau = watch.lockstep(data, tag, self._last_stamp) if self.running else watch.parse(data)
-        self._warn_if_bad(bad)
-        if tau is None or not self.running:
-            return
-        self.h['lockstep_wait'].add(time.perf_counter_ns() - self._last_pub)
-        self._step(tau, self._last_stamp + self._dt_ns)
-
-    def _take_command(self):
-        """Realtime: take the newest command, if one came since the last tick."""
-        taken = self._cmd_sub.take()
-        if taken is None:
-            return
-        msg, info = taken
-        # when DDS received it (system clock), not when this tick took it
-        received = info['received_timestamp'] or time.time_ns()
-        data, tag = self._decode(msg)
-        bad = self._watch.n['bad_commands']
-        if self._watch.offer(data, tag, received):
-            self._round_trip('rtt', tag, received)
-        self._warn_if_bad(bad)
-
-    def _round_trip(self, name, tag, now):
-        """Record the time from the publication of state ``tag`` to ``now``, if known."""
-        if tag is None:
-            return
-        cycles = self.n['cycles']
-        for back in range(4):  # the reply is almost always to one of the last states
-            k = (cycles - back) & _RING_MASK
-            if self._ring_stamp[k] == tag:
-                self.h[name].add(now - self._ring_pub[k])
-                return
-
-    def _on_probe(self, msg):
-        dims = msg.layout.dim
-        tag = parse_stamp_tag(dims[0].label) if dims else None
-        if not self._lockstep:
-            self._round_trip('probe_rtt', tag, self._now())
-
-    def figures(self):
-        """Return the timing figures since start (what its /diagnostics status reports)."""
-        n = self._watch.n
-        wall = 0.0
-        if self._t_start is not None:
-            wall = (self._t_end or time.perf_counter()) - self._t_start
-        plant = self._plant
-        out = {'clock': self.config.clock, 'lifecycle_state': self.lifecycle_state(),
-               'sim_time_s': plant.t if plant else 0.0, 'wall_time_s': wall,
-               'steps': plant.steps if plant else 0,
-               'running': self.running, 'finished': self.finished, 'diverged': self.diverged,
-               **self.n, **n,
-               'fresh_share': n['fresh'] / plant.steps if plant and plant.steps else 0.0,
-               'fresh_by_deadline_share': (n['fresh_by_deadline'] / plant.steps
-                                           if plant and plant.steps else 0.0),
-               **self.realtime}
-        ev = plant.events if plant else dict.fromkeys(('clamped', 'stop_hits', 'holds',
-                                                       'nonfinite'), 0)
-        out.update(clamped_steps=ev['clamped'], limit_hits=ev['stop_hits'],
-                   hold_steps=ev['holds'], nonfinite_torques=ev['nonfinite'])
-        for name, hist in self.h.items():
-            out.update(hist.summary(name))
-        return out
-
-    def _publish_diagnostics(self):
-        fig = self.figures()
-        level = DiagnosticStatus.OK
-        if (fig['holds'] or fig['lockstep_timeouts'] or fig['limit_hits']
-                or fig['clamped_steps'] or fig['bad_commands']):
-            level = DiagnosticStatus.WARN
-        if fig['diverged']:
-            level = DiagnosticStatus.ERROR
-        self._diag_pub.publish(diagnostic_array(
-            self, 'timing', level,
-            f"t={fig['sim_time_s']:.3f}s cycles={fig['cycles']} holds={fig['holds']} "
-            f"overruns={fig['overruns']}", fig, 'puma560_sim', self._ros_clock.now().to_msg()))
 
 
 def _drive(c):

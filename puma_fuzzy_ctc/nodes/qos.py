@@ -82,7 +82,7 @@ class PolledSubscription:
         """
         Return the newest ``(message, info)`` or None; info: rmw's timestamps.
 
-        With ``raw`` the message is its serialized bytes (`puma_fuzzy_ctc.nodes.cdr`).
+        With ``raw`` the message is its serialized bytes (`puma_fuzzy_ctc.bags.codec`).
         """
         try:
             with self.handle:

@@ -22,8 +22,10 @@ from trajectory_msgs.msg import JointTrajectory
 from puma_fuzzy_ctc.graph.schema import ReferenceConfig
 
 from puma_fuzzy_ctc.wire import TRAJECTORY_TOPIC
-from puma_fuzzy_ctc.nodes._common import (ConfiguredNode, main_for, reference_to_trajectory,
-                                          trajectory_qos)
+from puma_fuzzy_ctc.nodes.convert import reference_to_trajectory
+from puma_fuzzy_ctc.nodes.parameters import ConfiguredNode
+from puma_fuzzy_ctc.nodes.qos import trajectory_qos
+from puma_fuzzy_ctc.nodes.spin import main_for
 
 __all__ = ['ReferenceNode', 'main']
 

@@ -22,7 +22,8 @@ decided here, without ROS, so that the decisions can be tested in process:
 - **forward semantics** (``held=True``, ros2_control's forward effort controller): the
   last good command is applied for ever (no timeout, no safe reaction); before the first
   one, and after a `reset`, the command is zero, as the effort controller writes on its
-  deactivation.
+  deactivation. A command of the wrong length sets ``fault`` (the controller manager
+  deactivates an effort controller whose update fails on one) and zero until a `reset`.
 
 Times are integer nanoseconds: ``mono`` the monotonic clock of the deadlines, ``now`` the
 clock of the commands' arrival times (the system clock in realtime, as DDS stamps them).
@@ -67,6 +68,8 @@ class CommandWatch:
         Counters `COUNTS` (plus ``hold_onset_age_ms``), never reset by `reset`.
     command : tuple or None
         The latest good command: (3 floats, stamp its label names or None, arrival ns).
+    fault : str or None
+        Forward semantics: why the effort controller must deactivate (a wrong length).
 
     """
 
@@ -85,6 +88,7 @@ class CommandWatch:
     def reset(self, accept_after):
         """Forget the command; accept only commands received at or after ``accept_after``."""
         self.command = None
+        self.fault = None
         self.accept_after = accept_after
         self.holding = False
 
@@ -100,12 +104,16 @@ class CommandWatch:
         Keep a realtime command (values ``data``, naming state ``tag``) received at ``received``.
 
         Returns whether it was kept: not if sent before ``accept_after`` (counted
-        ``inactive_commands``) or if not 3 finite numbers (``bad_commands``).
+        ``inactive_commands``) or if not 3 finite numbers (``bad_commands``; with
+        ``held``, a wrong length also sets ``fault``).
         """
         if received < self.accept_after:
             self.n['inactive_commands'] += 1
             return False
         if self.parse(data) is None:
+            if self.held and data is not None and len(data) != 3:
+                self.command = None   # zero, as the deactivated effort controller writes
+                self.fault = f'a command of {len(data)} values for 3 joints'
             return False
         self.command = (data, tag, received)
         return True

@@ -16,7 +16,7 @@ import rclpy
 from rclpy.serialization import serialize_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from puma_fuzzy_ctc.nodes._common import trajectory_qos
+from puma_fuzzy_ctc.nodes.qos import trajectory_qos
 from puma_fuzzy_ctc.wire import DEFAULT_JOINTS, TRAJECTORY_TOPIC
 
 __all__ = ['main']

@@ -86,7 +86,7 @@ class _Probe:
         from std_msgs.msg import Float64MultiArray
         from trajectory_msgs.msg import JointTrajectory
 
-        from puma_fuzzy_ctc.nodes._common import realtime_qos, trajectory_qos
+        from puma_fuzzy_ctc.nodes.qos import realtime_qos, trajectory_qos
 
         monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
@@ -208,7 +208,7 @@ def _alive(*procs_):
 
 def _hold_trajectory(q):
     """Return a constant reference at ``q`` (a step from q to q)."""
-    from puma_fuzzy_ctc.nodes._common import reference_to_trajectory
+    from puma_fuzzy_ctc.nodes.convert import reference_to_trajectory
     from puma_fuzzy_ctc.control.reference import Reference
     return reference_to_trajectory(Reference([0.0], [list(q)]),
                                    ('joint_1', 'joint_2', 'joint_3'))
@@ -222,8 +222,8 @@ def test_controller_rejects_bad_states_resends_last_good_and_recovers(tmp_path, 
     """
     Bad JointState messages at the controller: no command is computed from them.
 
-    The last good command is resent within state_timeout, then silence; counted by reason;
-    warnings throttled; recovery.
+    The last good command is resent within state_timeout, then the gravity hold of the last
+    good state (issue 20); counted by reason; warnings throttled; recovery.
     """
     ctrl = _node_process('controller', domain_id, tmp_path,
                          {'mode': 'pd', 'diagnostics_rate_hz': 20.0, 'state_timeout': 0.1})
@@ -275,11 +275,15 @@ def test_controller_rejects_bad_states_resends_last_good_and_recovers(tmp_path, 
         probe.spin(period)
     t_bad1 = time.monotonic()
     probe.spin(0.3)
-    during = probe.commands[n_before:]
-    # nothing computed from bad data: every command names the last good state and carries
-    # exactly its torque (resent), and none arrives later than state_timeout after it
+    after = probe.commands[n_before:]
+    # nothing computed from bad data: every command names the last good state; first the
+    # last good command resent, then (stale) only the gravity hold, none of it after it
+    assert after and all(parse_stamp_tag(c[2]) == good[-1] for c in after)
+    during = [c for c in after if c[1] == last_good_cmd]
+    holds = after[len(during):]
     assert during, 'no safe command was resent'
-    assert all(parse_stamp_tag(c[2]) == good[-1] and c[1] == last_good_cmd for c in during)
+    assert after[:len(during)] == during, 'a resend came after a hold'
+    assert holds and all(c[1] == holds[0][1] != last_good_cmd for c in holds)
     resend_window = during[-1][0] - t_bad0
     assert resend_window < 0.1 + 0.1, resend_window
     fig = probe.diag[CONTROLLER_STATUS]
@@ -332,7 +336,8 @@ def test_controller_watchdog_reports_stale_states(tmp_path, domain_id, procs, pr
     """
     /joint_states stops: the controller reports state_stale after state_timeout.
 
-    It sends nothing more, and resumes on the next good state.
+    It sends only the gravity hold of the last state (issue 20), and resumes on the next
+    good state.
     """
     ctrl = _node_process('controller', domain_id, tmp_path,
                          {'mode': 'lyapunov', 'diagnostics_rate_hz': 50.0,
@@ -354,7 +359,11 @@ def test_controller_watchdog_reports_stale_states(tmp_path, domain_id, procs, pr
                    'stale reported')
     detected = time.monotonic() - t_last
     probe.spin(0.2)
-    assert len(probe.commands) - n_cmd <= 2   # answers in flight, nothing new
+    last = probe.commands[-1]
+    assert parse_stamp_tag(last[2]) == parse_stamp_tag(probe.commands[n_cmd - 1][2])
+    # answers in flight, then the hold repeated at hold_rate_hz (20 Hz): no law torque
+    new = [c for c in probe.commands[n_cmd:] if c[1] != last[1]]
+    assert len(new) <= 2
     assert 0.19 <= detected < 0.2 + 0.2, detected
     s = probe.now_ns()
     probe.state_pub.publish(probe.state(s))

@@ -92,7 +92,7 @@ def test_nonfinite_output_is_never_sent_and_bad_trajectories_are_refused(control
                              ([[90.0, 90.0, 90.0]], [0.0]),
                              ([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], [0.0, 0.1])):
         from puma_fuzzy_ctc.control.reference import Reference
-        from puma_fuzzy_ctc.nodes._common import reference_to_trajectory
+        from puma_fuzzy_ctc.nodes.convert import reference_to_trajectory
         bad_refs.append(reference_to_trajectory(Reference(times, positions),
                                                 ('joint_1', 'joint_2', 'joint_3')))
     for msg in bad_refs:

@@ -34,7 +34,7 @@ def test_controller_deactivates_and_resumes_over_the_lifecycle_services(
     """
     Deactivate: no command while states keep coming; activate: the next state is answered.
 
-    Deactivation itself sends one last command, the gravity hold of the last state.
+    Deactivation itself sends its final command, the gravity hold of the last state (5 times).
     """
     procs.append(start_node('controller', domain_id, tmp_path, 'mode:=pd'))  # autostart
     peer = Peer(domain_id, monkeypatch)
@@ -59,7 +59,7 @@ def test_controller_deactivates_and_resumes_over_the_lifecycle_services(
             peer.spin(0.005)
         peer.spin(0.3)
         assert len(cmds) == n_before
-        # the one command sent at deactivation: G(q) of the last state, naming it
+        # the command sent at deactivation (5 times): G(q) of the last state, naming it
         _, hold, tag = cmds[-1]
         np.testing.assert_allclose(hold, Puma560().gravity(Q), rtol=1e-9, atol=1e-9)
         assert tag in stamps

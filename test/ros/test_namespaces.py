@@ -55,7 +55,7 @@ class _Watcher:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
 
-        from puma_fuzzy_ctc.nodes._common import realtime_qos
+        from puma_fuzzy_ctc.nodes.qos import realtime_qos
 
         monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)

@@ -34,7 +34,7 @@ import json, sys, time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
-from puma_fuzzy_ctc.nodes._common import latest_qos
+from puma_fuzzy_ctc.nodes.qos import latest_qos
 rclpy.init()
 node = rclpy.create_node('netns_observer')
 last = {'q': None}

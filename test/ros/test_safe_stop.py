@@ -63,7 +63,7 @@ class _StateProbe:
         from rclpy.signals import SignalHandlerOptions
         from sensor_msgs.msg import JointState
 
-        from puma_fuzzy_ctc.nodes._common import realtime_qos
+        from puma_fuzzy_ctc.nodes.qos import realtime_qos
 
         monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)

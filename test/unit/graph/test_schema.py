@@ -81,6 +81,7 @@ def test_runtime_change_keeps_old_on_error():
     ('joints', ('a', 'a', 'b'), '3 distinct joints'),
     ('executor', 'multi', 'one of events, single_threaded'),
     ('mode', 3, 'type str'),
+    ('hold_rate_hz', 5.0, r'within \[10.0, 200.0\]'),   # issue 20: at least 10 Hz
 ])
 def test_controller_rejects(name, value, match):
     with pytest.raises(ValueError, match=match):
@@ -94,10 +95,18 @@ def test_controller_rejects(name, value, match):
     ('command_timeout', 0.0, r'within \['),
     ('initial_position', (0.0, 0.0), 'needs 3 values'),
     ('autostart', 1, 'type bool'),
+    ('command_semantics', 'hold', 'one of drive, forward'),
 ])
 def test_plant_rejects(name, value, match):
     with pytest.raises(ValueError, match=match):
         PlantConfig.from_parameters({name: value})
+
+
+def test_forward_semantics_need_the_realtime_clock():
+    """ros2_control runs on its own clock: a lockstep forward plant is refused."""
+    assert PlantConfig.from_parameters({'command_semantics': 'forward'}).clock == 'realtime'
+    with pytest.raises(ValueError, match='forward needs clock realtime'):
+        PlantConfig.from_parameters({'command_semantics': 'forward', 'clock': 'lockstep'})
 
 
 def test_unknown_parameter_is_refused():

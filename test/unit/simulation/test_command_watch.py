@@ -187,3 +187,24 @@ def test_forward_semantics_apply_zero_before_the_first_command_and_after_reset()
 
 def test_the_counts_are_the_documented_ones():
     assert set(_watch().n) == set(COUNTS) | {'hold_onset_age_ms'}
+
+
+@pytest.mark.parametrize('data, fault', [((1.0, 2.0), True), ((1.0,) * 4, True),
+                                         ((math.nan, 0.0, 0.0), False)])
+def test_forward_a_command_of_the_wrong_length_is_a_fault_and_zero(data, fault):
+    """The controller manager deactivates an effort controller whose update fails on one."""
+    w = _watch(held=True)
+    w.offer(TAU, T0, T0)
+    assert not w.offer(data, None, T0 + 1)
+    assert (w.fault is not None) is fault
+    # a wrong length: zero from now on (the deactivation's); a non-finite one: ignored
+    expected = (0.0, 0.0, 0.0) if fault else TAU
+    assert w.plan(M0 + DT, T0 + 2, 0, (M0, T0), T0)[1] == expected
+    w.reset(T0 + 3)
+    assert w.fault is None
+
+
+def test_drive_semantics_know_no_fault():
+    w = _watch()
+    w.offer((1.0, 2.0), None, 5)
+    assert w.fault is None and w.n['bad_commands'] == 1

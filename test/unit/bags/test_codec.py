@@ -1,4 +1,4 @@
-"""The loop's CDR codec (`puma_fuzzy_ctc.nodes.cdr`) against rclpy's own serialization."""
+"""The one CDR codec (`puma_fuzzy_ctc.bags.codec`) against rclpy's own serialization."""
 
 import random
 
@@ -9,7 +9,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from puma_fuzzy_ctc.nodes import cdr
+from puma_fuzzy_ctc.bags import codec as cdr
 
 _NAMES = [['joint_1', 'joint_2', 'joint_3'], [], ['a'], ['shoulder', 'épaule', 'x' * 37],
           ['j1', 'j22', 'j333', 'j4444', 'j55555', 'j666666']]
@@ -159,3 +159,28 @@ def test_encode_diagnostic_array_writes_what_rclpy_reads(n):
         assert (st.level, st.name, st.message, st.hardware_id) == (bytes((level,)), name,
                                                                    message, hw)
         assert [(kv.key, kv.value) for kv in st.values] == pairs
+
+
+@pytest.mark.parametrize('names', _NAMES)
+def test_layouts_locate_what_rclpy_writes(names):
+    """The bag reader's column offsets (`joint_state_layout`, `multi_array_layout`)."""
+    import struct
+    rng = random.Random(len(names) + 11)
+    for lengths in [(len(names),) * 3, (2, 0, 5)]:
+        msg = _joint_state(rng, names, lengths, 'base')
+        raw = serialize_message(msg)
+        got, arrays, end = cdr.joint_state_layout(raw)
+        assert got == names and end <= len(raw)
+        expected = (msg.position, msg.velocity, msg.effort)
+        for (count, data, count_at), values in zip(arrays, expected):
+            assert count == len(values) == struct.unpack_from('<I', raw, count_at)[0]
+            assert list(struct.unpack_from(f'<{count}d', raw, data)) == list(values)
+    cmd = Float64MultiArray(data=[1.5, -2.0, 3.25])
+    cmd.layout.dim = [MultiArrayDimension(label='stamp:12', size=3, stride=3)]
+    raw = serialize_message(cmd)
+    label, count, data, count_at = cdr.multi_array_layout(raw)
+    assert (label, count) == ('stamp:12', 3)
+    assert struct.unpack_from('<3d', raw, data) == (1.5, -2.0, 3.25)
+    assert struct.unpack_from('<I', raw, count_at)[0] == 3
+    with pytest.raises(cdr.CdrError):
+        cdr.joint_state_layout(raw[:20])

@@ -1,5 +1,5 @@
 """
-The loop's messages as serialized bytes: CDR encoding and decoding of its four types.
+The one CDR codec of the package: the loop's messages as bytes, both ways, and their layouts.
 
 The plant and the controller take and publish ``sensor_msgs/JointState``,
 ``std_msgs/Float64MultiArray`` and ``rosgraph_msgs/Clock``, and publish their
@@ -8,7 +8,11 @@ objects: rclpy's conversion between the C message and its Python object cost
 about 75 us a take and 70 us a publish of the loop's messages on a cold cache (measured
 here, docs/benchmarks.md), three or four times per 1 ms cycle, where packing and unpacking
 the bytes with `struct` costs a few microseconds; a diagnostics status of 60 key-value
-pairs took 280 us to build as messages, in the thread that answers the states.
+pairs took 280 us to build as messages, in the thread that answers the states. The bag
+reader (`puma_fuzzy_ctc.bags.cdr`) locates the layout of the first message of a group with
+`joint_state_layout` / `multi_array_layout` and reads the rest as numpy columns; the
+scalar decoders here and those layouts share one set of primitives (strings, float64
+sequences, alignment), so nodes and bags read the bytes by one set of rules.
 
 The format is classic CDR (XCDR1), little endian, as Fast DDS and every ROS 2 rmw write
 it: a 4-byte encapsulation header (``00 01 00 00``), then the fields in order, each aligned
@@ -16,14 +20,15 @@ to its own size counted from the end of the header; a string is a uint32 length 
 includes the terminating NUL, the bytes and the NUL; a sequence is a uint32 count and its
 elements. The tests check every function against ``rclpy.serialization`` both ways.
 Malformed bytes raise `CdrError` (never anything else), which the nodes count as a bad
-message.
+message. Pure Python (`struct`): no rclpy, no numpy.
 """
 
 import struct
 
 __all__ = ['CdrError', 'JointStateView', 'JointStateEncoder', 'decode_joint_state',
            'decode_float64_multi_array', 'encode_float64_multi_array', 'encode_clock',
-           'encode_diagnostic_array']
+           'encode_diagnostic_array', 'joint_state_layout', 'multi_array_layout',
+           'string_span', 'sequence_span']
 
 _HEADER = b'\x00\x01\x00\x00'      # CDR, little endian
 _BIG_ENDIAN = b'\x00\x00'          # CDR_BE: no rmw on a little-endian machine writes it
@@ -50,7 +55,7 @@ def _check_header(buf):
         raise CdrError(f'{kind}: encapsulation header {bytes(buf[:4]).hex() or "missing"}')
 
 
-def _string_end(buf, o):
+def string_span(buf, o):
     """Return (start, end) of the string's characters at payload offset ``o`` (aligned)."""
     o += -o & 3
     (n,) = _U32.unpack_from(buf, 4 + o)
@@ -60,17 +65,90 @@ def _string_end(buf, o):
     return start, start + n - 1
 
 
-def _double_sequence(buf, o):
-    """Return (values, next offset) of the float64 sequence at payload offset ``o``."""
+def sequence_span(buf, o):
+    """
+    Locate the float64 sequence at payload offset ``o``: (count, data, count's offset, end).
+
+    Offsets are payload offsets (after the 4-byte header); ``data`` is aligned to 8 when the
+    sequence is not empty.
+    """
     o += -o & 3
     (n,) = _U32.unpack_from(buf, 4 + o)
+    count_at = o
     o += 4
-    if not n:
-        return (), o
-    o += -o & 7
+    if n:
+        o += -o & 7
     if o + 8 * n > len(buf) - 4:
         raise CdrError(f'a sequence of {n} doubles at offset {o} does not fit')
-    return _doubles(n).unpack_from(buf, 4 + o), o + 8 * n
+    return n, o, count_at, o + 8 * n
+
+
+def _double_sequence(buf, o):
+    """Return (values, next offset) of the float64 sequence at payload offset ``o``."""
+    n, o, _, end = sequence_span(buf, o)
+    if not n:
+        return (), end
+    return _doubles(n).unpack_from(buf, 4 + o), end
+
+
+def _names(buf, o, count):
+    """Return (names, next offset) of ``count`` strings from payload offset ``o``."""
+    names = []
+    for _ in range(count):
+        start, end = string_span(buf, o)
+        names.append(bytes(buf[4 + start:4 + end]).decode('utf-8'))
+        o = end + 1
+    return names, o
+
+
+def joint_state_layout(buf):
+    """
+    Locate the fields of a serialized ``JointState``: (names, arrays, end).
+
+    ``arrays`` holds (count, data offset, count's offset) of position, velocity and effort,
+    offsets counted from the start of ``buf`` (header included), as the bag reader's
+    column views take them; ``end`` likewise. Raises `CdrError` if malformed.
+    """
+    try:
+        _check_header(buf)
+        _, o = string_span(buf, 8)                  # frame_id
+        o += 1
+        o += -o & 3
+        (count,) = _U32.unpack_from(buf, 4 + o)
+        names, o = _names(buf, o + 4, count)
+        arrays = []
+        for _ in range(3):
+            n, data, count_at, o = sequence_span(buf, o)
+            arrays.append((n, data + 4, count_at + 4))
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise CdrError(f'not a well-formed JointState ({exc})') from None
+    return names, arrays, o + 4
+
+
+def multi_array_layout(buf):
+    """
+    Locate the fields of a serialized ``Float64MultiArray``: (label, count, data, count at).
+
+    ``label`` is the first dimension's (None without a dimension); ``data`` and the count's
+    offset are counted from the start of ``buf``. Raises `CdrError` if malformed.
+    """
+    try:
+        _check_header(buf)
+        (dims,) = _U32.unpack_from(buf, 4)
+        o, label = 4, None
+        for k in range(dims):
+            start, end = string_span(buf, o)
+            if k == 0:
+                label = bytes(buf[4 + start:4 + end]).decode('utf-8')
+            o = end + 1
+            o += -o & 3
+            o += 8                                  # size, stride
+        o += -o & 3
+        o += 4                                      # data_offset
+        n, data, count_at, _ = sequence_span(buf, o)
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise CdrError(f'not a well-formed Float64MultiArray ({exc})') from None
+    return label, n, data + 4, count_at + 4
 
 
 class JointStateView:
@@ -104,7 +182,7 @@ def decode_joint_state(buf, max_names=None):
     try:
         _check_header(buf)
         sec, nanosec = _STAMP.unpack_from(buf, 4)
-        _, o = _string_end(buf, 8)                 # frame_id
+        _, o = string_span(buf, 8)                 # frame_id
         o = o + 1
         o += -o & 3
         (count,) = _U32.unpack_from(buf, 4 + o)
@@ -113,16 +191,12 @@ def decode_joint_state(buf, max_names=None):
         first = o
         o += 4
         for _ in range(count):
-            _, end = _string_end(buf, o)
+            _, end = string_span(buf, o)
             o = end + 1
         key = bytes(buf[4 + first:4 + o])
         names = _names_cache.get(key)
         if names is None:
-            names, p = [], first + 4
-            for _ in range(count):
-                start, end = _string_end(buf, p)
-                names.append(bytes(buf[4 + start:4 + end]).decode('utf-8'))
-                p = end + 1
+            names, _ = _names(buf, first + 4, count)
             if len(_names_cache) < 64:
                 _names_cache[key] = names
         position, o = _double_sequence(buf, o)
@@ -193,23 +267,8 @@ def decode_float64_multi_array(buf):
     ``data`` is a tuple of floats; ``label`` the first dimension's label (None without
     a dimension).
     """
-    try:
-        _check_header(buf)
-        (dims,) = _U32.unpack_from(buf, 4)
-        o, label = 4, None
-        for k in range(dims):
-            start, end = _string_end(buf, o)
-            if k == 0:
-                label = bytes(buf[4 + start:4 + end]).decode('utf-8')
-            o = end + 1
-            o += -o & 3
-            o += 8                                  # size, stride
-        o += -o & 3
-        o += 4                                      # data_offset
-        data, o = _double_sequence(buf, o)
-    except (struct.error, UnicodeDecodeError) as exc:
-        raise CdrError(f'not a well-formed Float64MultiArray ({exc})') from None
-    return data, label
+    label, n, data, _ = multi_array_layout(buf)
+    return (_doubles(n).unpack_from(buf, data) if n else ()), label
 
 
 def encode_float64_multi_array(data, label, size=None, stride=None):
