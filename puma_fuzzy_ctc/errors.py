@@ -8,9 +8,12 @@ exception is a defect of ours and keeps its traceback.
 
 `LaunchError` is a run of the ROS graph that could not start or finish (a node that did not
 come up, a service that did not answer); the command line prints it as one line as well.
+
+`yaml_problem` is the one wording of a YAML file that does not parse, for every loader.
 """
 
-__all__ = ['PumaError', 'UserError', 'ConfigError', 'BagError', 'StartupError', 'LaunchError']
+__all__ = ['PumaError', 'UserError', 'ConfigError', 'BagError', 'StartupError', 'LaunchError',
+           'yaml_problem']
 
 
 class PumaError(Exception):
@@ -35,3 +38,42 @@ class StartupError(UserError):
 
 class LaunchError(PumaError, RuntimeError):
     """The ROS graph of a run could not be started, connected or stopped as asked."""
+
+
+def yaml_problem(what, exc, fix='fix the YAML there'):
+    """
+    Return one line saying that ``what`` is not valid YAML: where, the problem, the fix.
+
+    PyYAML's own text is several lines (context, a quoted snippet, a caret); a user needs
+    the line and column, the problem and what to do, so only those are kept.
+
+    Parameters
+    ----------
+    what : str
+        The file as the user named it, e.g. ``"gains file 'g.yaml'"``.
+    exc : yaml.YAMLError
+        The parser's error. Read by attribute only (no PyYAML import here): a marked error
+        has ``problem`` and ``problem_mark`` (0-based line and column), a reader error
+        (a character the YAML character set excludes) only ``position``.
+    fix : str
+        What the user should do, appended after a semicolon.
+
+    Returns
+    -------
+    str
+        ``"<what> is not valid YAML at line L, column C: <problem>; <fix>"`` (1-based).
+
+    """
+    mark = getattr(exc, 'problem_mark', None) or getattr(exc, 'context_mark', None)
+    position = getattr(exc, 'position', None)
+    if mark is not None:
+        where = f' at line {mark.line + 1}, column {mark.column + 1}'
+    elif isinstance(position, int):
+        where = f' at character {position + 1}'
+    else:
+        where = ''
+    text = str(exc).strip()
+    # a reader error's first line names the character ("unacceptable character #x0007: ...")
+    problem = getattr(exc, 'problem', None) or (text.splitlines()[0] if text
+                                                else type(exc).__name__)
+    return f'{what} is not valid YAML{where}: {problem}; {fix}'

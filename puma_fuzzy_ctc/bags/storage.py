@@ -11,7 +11,7 @@ compressed bags are read with ``rosbags``' Reader.
 from pathlib import Path
 
 from puma_fuzzy_ctc.bags.mcap_scan import MCAP_MAGIC, read_magic, scan_mcap_file
-from puma_fuzzy_ctc.errors import BagError
+from puma_fuzzy_ctc.errors import BagError, yaml_problem
 
 __all__ = ['Source', 'load', 'metadata']
 
@@ -52,11 +52,15 @@ def _read_rosbags(path, wanted, src):
 def metadata(path):
     """Return the ``rosbag2_bagfile_information`` of a bag directory (or BagError)."""
     import yaml
+    where = path / 'metadata.yaml'
     try:
-        info = yaml.safe_load((path / 'metadata.yaml').read_text())
+        info = yaml.safe_load(where.read_text())
         return dict(info['rosbag2_bagfile_information'])
-    except (OSError, yaml.YAMLError, KeyError, TypeError) as err:
-        raise BagError(f'{path / "metadata.yaml"} is not rosbag2 metadata: '
+    except yaml.YAMLError as err:
+        raise BagError(yaml_problem(str(where), err, f'rebuild it with ros2 bag reindex '
+                                    f'{path}')) from None
+    except (OSError, KeyError, TypeError) as err:
+        raise BagError(f'{where} is not rosbag2 metadata: '
                        f'{str(err).splitlines()[0] if str(err) else type(err).__name__}'
                        ) from None
 

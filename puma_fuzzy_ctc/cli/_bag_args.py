@@ -7,7 +7,7 @@ Which topics hold the states and the reference, which joints, the driver-to-mode
 
 from pathlib import Path
 
-from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.errors import UserError, yaml_problem
 
 __all__ = ['add_bag_options', 'joint_map_from_args', 'scenario_from_arg', 'read_bag']
 
@@ -57,8 +57,10 @@ def scenario_from_arg(text):
         return load_scenario(name, path=path)
     try:
         data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise UserError(f'--scenario {text}: cannot read it as YAML ({exc})') from None
+    except OSError as exc:
+        raise UserError(f'--scenario {text}: cannot read it: {exc.strerror}') from None
+    except yaml.YAMLError as exc:
+        raise UserError(yaml_problem(f'--scenario {text}', exc)) from None
     if isinstance(data, dict) and 'kind' in data:
         return Scenario.from_dict(Path(path).stem, data)
     scenarios = data.get('scenarios') if isinstance(data, dict) else None

@@ -13,7 +13,7 @@ import numpy as np
 import yaml
 
 from puma_fuzzy_ctc.control.modes import mode_code
-from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.errors import UserError, yaml_problem
 from puma_fuzzy_ctc.model.arrays import joint_vector
 
 __all__ = ['Gains', 'default_gains', 'load_gains', 'fuzzy_output_scaling', 'MAX_GAIN',
@@ -133,11 +133,8 @@ def load_gains(path, mode):
         data = yaml.safe_load(Path(path).read_text())
     except OSError as exc:
         raise UserError(f'cannot read gains file {str(path)!r}: {exc.strerror}') from None
-    except yaml.YAMLError as exc:  # one line: the problem and where (PyYAML's is several)
-        mark = getattr(exc, 'problem_mark', None)
-        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
-        raise UserError(f'gains file {str(path)!r} is not valid YAML{where}: '
-                        f'{getattr(exc, "problem", None) or "parse error"}') from None
+    except yaml.YAMLError as exc:
+        raise UserError(yaml_problem(f'gains file {str(path)!r}', exc)) from None
     if isinstance(data, dict) and 'gains' in data:
         table = data['gains']
         if not isinstance(table, dict) or mode not in table:

@@ -19,7 +19,7 @@ import numpy as np
 import yaml
 
 from puma_fuzzy_ctc.resources import config_path
-from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.errors import UserError, yaml_problem
 from puma_fuzzy_ctc.model.arrays import joint_vector
 
 __all__ = ['Reference', 'step', 'ramp', 'Scenario', 'load_scenario', 'scenario_names',
@@ -49,13 +49,6 @@ def _number(name, spec, key, default):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise UserError(f'scenario {name!r}: {key} must be a number; got {value!r}')
     return float(value)
-
-
-def _yaml_problem(exc):
-    """One line from a PyYAML error: its problem and, when known, the line and column."""
-    mark = getattr(exc, 'problem_mark', None)
-    where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
-    return f'{where}: {getattr(exc, "problem", None) or "parse error"}'
 
 
 class Reference:
@@ -242,8 +235,7 @@ def _scenario_file(path=None):
     except OSError as exc:
         raise UserError(f'cannot read scenario file {str(path)!r}: {exc.strerror}') from None
     except yaml.YAMLError as exc:
-        raise UserError(f'scenario file {str(path)!r} is not valid YAML'
-                        f'{_yaml_problem(exc)}') from None
+        raise UserError(yaml_problem(f'scenario file {str(path)!r}', exc)) from None
     if not isinstance(data, dict) or not isinstance(data.get('scenarios'), dict):
         raise UserError(f'scenario file {str(path)!r} needs a "scenarios" mapping')
     # YAML reads ``1:`` as an int key: scenarios are named by text (as on the command line).

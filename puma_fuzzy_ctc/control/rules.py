@@ -24,7 +24,7 @@ import numpy as np
 import yaml
 
 from puma_fuzzy_ctc.control.fuzzy import SET_NAMES, lyapunov_table, rule_table, standard_table
-from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.errors import UserError, yaml_problem
 
 __all__ = ['RULE_TABLE_NAMES', 'rule_table_for', 'format_rules_yaml', 'parse_rule_table',
            'load_rule_table', 'resolve_rules']
@@ -63,13 +63,6 @@ def _label_index(value, where):
         raise UserError(f'{where}: non-finite number {value!r}; expected one of '
                         f'{" ".join(SET_NAMES)}')
     raise UserError(f'{where}: unknown label {value!r}; expected one of {" ".join(SET_NAMES)}')
-
-
-def _yaml_problem(exc):
-    """One line from a PyYAML error: its problem and, when known, the line and column."""
-    mark = getattr(exc, 'problem_mark', None)
-    where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
-    return f'{where}: {getattr(exc, "problem", None) or "parse error"}'
 
 
 def _rows(rules, where):
@@ -142,8 +135,7 @@ def load_rule_table(path):
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise UserError(f'rule file {str(path)!r} is not valid YAML'
-                        f'{_yaml_problem(exc)}') from None
+        raise UserError(yaml_problem(f'rule file {str(path)!r}', exc)) from None
     return parse_rule_table(data, where=f'rule file {str(path)!r}')
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import yaml
 
-from puma_fuzzy_ctc.errors import LaunchError
+from puma_fuzzy_ctc.errors import LaunchError, yaml_problem
 from puma_fuzzy_ctc.graph.schema import ControllerConfig, PlantConfig, ReferenceConfig
 
 __all__ = ['check_params_file', 'node_parameters', 'RECORDER_PARAMETERS']
@@ -75,10 +75,7 @@ def check_params_file(path, nodes=None):
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        at = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
-        problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
-        raise LaunchError(f'{where} is not valid YAML: {problem}{at}') from None
+        raise LaunchError(yaml_problem(where, exc)) from None
     layout = "map node names to {ros__parameters: {name: value}}"
     if not isinstance(data, dict):
         raise LaunchError(f'{where} must {layout}; it holds a {type(data).__name__}')

@@ -21,7 +21,7 @@ import yaml
 from puma_fuzzy_ctc.control.laws import MODES, TORQUE_LIMITS, Gains, default_gains
 from puma_fuzzy_ctc.control.reference import Scenario, load_scenario
 from puma_fuzzy_ctc.control.rules import load_rule_table
-from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.errors import UserError, yaml_problem
 from puma_fuzzy_ctc.graph.param_spec import ParamSpec, SchemaConfig, check_joints, check_ros_name
 from puma_fuzzy_ctc.model.limits import POSITION_LIMITS
 from puma_fuzzy_ctc.simulation.drive import DEFAULT_SUBSTEPS, HOLD_KD, HOLD_KP
@@ -320,8 +320,7 @@ def _gains_file_modes(path):
         raise UserError(f'parameter \'gains_file\': cannot read {path!r}: '
                         f'{exc.strerror}') from None
     except yaml.YAMLError as exc:
-        raise UserError(f'parameter \'gains_file\': {path!r} is not valid YAML: '
-                        f'{exc}') from None
+        raise UserError(yaml_problem(f'parameter \'gains_file\': {path!r}', exc)) from None
     table = data.get('gains') if isinstance(data, dict) else None
     if not isinstance(table, dict):
         raise UserError(f'parameter \'gains_file\': {path!r} needs a "gains" mapping of '

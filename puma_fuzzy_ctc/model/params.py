@@ -15,7 +15,7 @@ import numpy as np
 import yaml
 
 from puma_fuzzy_ctc.resources import config_dir
-from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.errors import UserError, yaml_problem
 
 __all__ = ['PARAM_NAMES', 'N_PARAMS', 'DEFAULT_SET', 'ParameterSet', 'load_parameter_set',
            'available_sets', 'as_param_array']
@@ -161,7 +161,7 @@ def _load_file(path_text, stamp):
     except OSError as exc:
         raise UserError(f'cannot read parameter set {str(path)!r}: {exc.strerror}') from None
     except yaml.YAMLError as exc:
-        raise UserError(f'parameter set {str(path)!r} is not valid YAML: {exc}') from None
+        raise UserError(yaml_problem(f'parameter set {str(path)!r}', exc)) from None
     if not isinstance(data, dict) or 'constants' not in data:
         raise UserError(f'{str(path)!r} is not a parameter set: it needs a "constants" '
                         f'mapping of I1..I23, Im1..Im6, g1..g5 to [value, range]')
