@@ -15,8 +15,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from puma_fuzzy_ctc.machine import machine_details
 from puma_fuzzy_ctc.wire import DIAGNOSTICS_TOPIC, PLANT_STATUS
-from puma_fuzzy_ctc.benchmarks.machine import machine_info
 
 __all__ = ['run', 'write_bag']
 
@@ -105,7 +105,7 @@ def run(args=None):
     """Median analysis time and peak memory over repeated fresh-process rounds."""
     repeat = max(3, min(getattr(args, 'repeat', 5) or 5, 7))
     duration = getattr(args, 'duration', None) or 60.0
-    out = {'machine': machine_info(), 'figures': {}}
+    out = {'machine': machine_details(), 'figures': {}}
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / 'bench_60s'
         t = time.perf_counter()

@@ -7,7 +7,8 @@ scikit-fuzzy baseline is measured in the same process run.
 
 import numpy as np
 
-from puma_fuzzy_ctc.benchmarks.machine import machine_info, median_time
+from puma_fuzzy_ctc.benchmarks.timing import median_time
+from puma_fuzzy_ctc.machine import machine_details
 
 __all__ = ['run', 'TARGETS']
 
@@ -49,7 +50,7 @@ def run(args=None):
 
     repeat = getattr(args, 'repeat', 7) if args is not None else 7
     rng = np.random.default_rng(0)
-    out = {'machine': machine_info(), 'repeat': repeat, 'figures': {}}
+    out = {'machine': machine_details(), 'repeat': repeat, 'figures': {}}
     fig = out['figures']
 
     fz = FuzzyPD('lyapunov')

@@ -41,15 +41,15 @@ Also ``python -m puma_fuzzy_ctc.benchmarks.loop [--duration S] [--out MD]``.
 import argparse
 import math
 import os
-import platform
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
+from puma_fuzzy_ctc.machine import machine_details
 from puma_fuzzy_ctc.wire import CONTROLLER_STATUS, PLANT_STATUS
 
-__all__ = ['run', 'machine', 'main', 'markdown', 'target_met', 'bracket', 'TARGETS',
+__all__ = ['run', 'main', 'markdown', 'target_met', 'bracket', 'TARGETS',
            'RATIO_TARGETS', 'PAIR_FIGURES']
 
 #: name -> (target, unit, sense) of the default-settings realtime run (issue 12).
@@ -65,20 +65,6 @@ RATIO_TARGETS = {
     'controller_rtt_p50_over_bare': 1.15,
     'lockstep_step_p50_over_bare_rtt_p50': 1.25,
 }
-
-
-def machine():
-    """nproc, CPU model, Python version, load average."""
-    model = ''
-    try:
-        for line in open('/proc/cpuinfo'):
-            if line.startswith('model name'):
-                model = line.split(':', 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {'nproc': os.cpu_count(), 'cpu': model or platform.processor(),
-            'python': platform.python_version(), 'loadavg_1min_at_start': _load()}
 
 
 def cpu_times():
@@ -299,7 +285,7 @@ def run(args):
     spin_n = int(getattr(args, 'idle_spin', 0) or 0)
     priority = int(getattr(args, 'priority', 50))
     echo = bool(getattr(args, 'echo', False))
-    info = machine()
+    info = machine_details()
     pair_dom = 150 + os.getpid() % 80
     runs = {}
     with tempfile.TemporaryDirectory(prefix='bench_loop_') as tmp:
@@ -373,7 +359,7 @@ def markdown(res):
     """Return the benchmark's figures as Markdown (for docs/benchmarks.md)."""
     m = res['machine']
     lines = [f"Machine: {m['nproc']} CPUs, {m['cpu']}, Python {m['python']}, load average "
-             f"{m['loadavg_1min_at_start']} at start, "
+             f"{m['load_average'][0]} at start, "
              f"{res['settings']['loadavg_1min_at_end']} at end.", '']
     graph = sorted((k for k in res['runs'] if k.startswith('realtime')),
                    key=lambda k: k != 'realtime_default')   # the gated run first
@@ -449,8 +435,8 @@ def main(argv=None):
             parser.error(f'{flag} must be within 0..64 processes; got {value}')
     if not 0 <= args.priority <= 99:
         parser.error(f'--priority must be within 0..99 (SCHED_FIFO); got {args.priority}')
-    from puma_fuzzy_ctc.cli.bench import check_output_file
     from puma_fuzzy_ctc.errors import UserError
+    from puma_fuzzy_ctc.graph.processes import check_output_file
     for flag, path in (('--out', args.out), ('--json', args.json)):
         if path:
             try:  # before the runs, not after them

@@ -83,10 +83,10 @@ def run(args):
     """Run the soak; return ``{'machine', 'figures', 'intervals', 'samples', 'settings'}``."""
     from puma_fuzzy_ctc.graph.launcher import free_domain_id, run_graph
     from puma_fuzzy_ctc.control.reference import load_scenario
-    from puma_fuzzy_ctc.benchmarks.machine import machine_info
+    from puma_fuzzy_ctc.machine import machine_details
     duration = float(getattr(args, 'duration', None) or 600.0)
     interval = float(getattr(args, 'interval', None) or min(60.0, duration / 10.0))
-    info = machine_info()
+    info = machine_details()
     sampler = _Sampler()
     scenario = load_scenario('ramp', duration=duration)
     with tempfile.TemporaryDirectory(prefix='bench_soak_') as tmp:

@@ -52,7 +52,7 @@ def run(args=None):
 
     """
     from puma_fuzzy_ctc import tuning
-    from puma_fuzzy_ctc.tuning.study import machine
+    from puma_fuzzy_ctc.machine import load_average, machine_details
     opts = _options(args)
     # one round is about a minute: `bench`'s default of 7 rounds would take a quarter hour
     opts['repeat'] = min(max(1, opts['repeat']), MAX_REPEAT)
@@ -60,7 +60,7 @@ def run(args=None):
     warm = tuning.TuningCost(opts['mode'], duration=0.01)
     tuning.tune(opts['mode'], population=9, generations=1, cost=warm)
     times, result = [], None
-    load_before = machine()['load_average']
+    load_before = load_average()
     for _ in range(max(1, opts['repeat'])):
         cost = tuning.TuningCost(opts['mode'], duration=opts['duration'])
         t0 = time.perf_counter()
@@ -70,7 +70,7 @@ def run(args=None):
         times.append(time.perf_counter() - t0)
     wall = statistics.median(times)
     ticks = result.n_runs * (round(opts['duration'] / 1e-3) + 1)
-    info = machine()
+    info = machine_details()
     info['load_average_before'] = load_before
     figures = {
         'wall_s (median)': round(wall, 3), 'wall_s (all rounds)': [round(t, 3) for t in times],

@@ -6,8 +6,9 @@ import sys
 from pathlib import Path
 
 from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.graph.processes import check_output_file
 
-__all__ = ['add_parser', 'check_output_file', 'SUITES']
+__all__ = ['add_parser', 'SUITES']
 
 #: benchmark suite -> module under puma_fuzzy_ctc.benchmarks exposing run(args) -> dict
 SUITES = ('core', 'loop', 'tune', 'analyze', 'soak')
@@ -52,24 +53,6 @@ def _print(name, res):
         value = t['value']
         shown = f'{value:.4g}' if isinstance(value, (int, float)) else value
         print(f'  target {key}: {shown} {t["unit"]} ({rel} {t["target"]}): {mark}')
-
-
-def check_output_file(path, flag='--json'):
-    """
-    Raise a one-line `UserError` unless the file ``path`` can be written.
-
-    Its directory is created if missing and a probe file written there
-    (`puma_fuzzy_ctc.graph.processes.check_writable`); ``path`` must not be a directory.
-    """
-    from puma_fuzzy_ctc.errors import LaunchError
-    from puma_fuzzy_ctc.graph.processes import check_writable
-    path = Path(path)
-    if path.is_dir():
-        raise UserError(f'{flag} {str(path)!r} is a directory; give a file name')
-    try:
-        check_writable(path.parent, flag)
-    except LaunchError as exc:
-        raise UserError(f'cannot write {flag} {str(path)!r}: {exc}') from None
 
 
 def _run(args):

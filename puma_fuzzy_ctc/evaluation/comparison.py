@@ -5,10 +5,7 @@ Each runs with the nominal plant and with an uncertain plant (a seeded draw with
 optionally over a Monte Carlo batch of draws.
 """
 
-import platform
-import subprocess
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -19,8 +16,9 @@ from puma_fuzzy_ctc.model.params import load_parameter_set
 from puma_fuzzy_ctc.control.reference import load_scenario
 from puma_fuzzy_ctc.simulation.simulate import DEFAULT_DT, DEFAULT_SUBSTEPS, simulate
 from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.machine import software_versions, source_commit
 
-__all__ = ['ComparisonConfig', 'run_comparison', 'CASES', 'software_versions']
+__all__ = ['ComparisonConfig', 'run_comparison', 'CASES']
 
 CASES = ('nominal', 'uncertain')
 
@@ -155,24 +153,6 @@ def _select(res, index):
                      res.torque_limits, dict(res.settings))
 
 
-def software_versions():
-    """Versions of the software that produced a result (for reproducibility)."""
-    import numba
-    import scipy
-    info = {'python': platform.python_version(), 'numpy': np.__version__,
-            'scipy': scipy.__version__, 'numba': numba.__version__,
-            'machine': platform.machine(), 'platform': platform.platform()}
-    try:
-        root = Path(__file__).resolve().parents[1]
-        rev = subprocess.run(['git', '-C', str(root), 'rev-parse', 'HEAD'],
-                             capture_output=True, text=True, timeout=5)
-        if rev.returncode == 0:
-            info['git_commit'] = rev.stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return info
-
-
 def result_to_json(result):
     """JSON-ready dict with every setting needed to reproduce ``result``."""
     from puma_fuzzy_ctc.model.params import PARAM_NAMES
@@ -197,7 +177,7 @@ def result_to_json(result):
             'integrator': 'classical RK4, torque held over each control tick',
             'dt': cfg.dt, 'substeps': cfg.substeps,
             'torque_limits': list(cfg.torque_limits),
-            'software': software_versions(),
+            'software': {**software_versions(), 'source': source_commit()},
         },
         'metrics': [],
         'monte_carlo': [],

@@ -15,11 +15,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from puma_fuzzy_ctc.errors import LaunchError
+from puma_fuzzy_ctc.errors import LaunchError, UserError
 
 __all__ = ['executable_command', 'ros_environment', 'spawn', 'stop_process',
            'stop_processes', 'cpu_seconds', 'busy_seconds', 'set_fifo_priority',
-           'check_writable', 'remove_bag', 'wait_until']
+           'check_writable', 'check_output_file', 'remove_bag', 'wait_until']
 
 _PACKAGE = 'puma_fuzzy_ctc'
 
@@ -183,6 +183,23 @@ def check_writable(directory, flag='--out'):
     except OSError as exc:
         raise LaunchError(f'output directory {directory} is not writable '
                           f'({exc.strerror or exc}); choose another {flag}') from None
+
+
+def check_output_file(path, flag='--json'):
+    """
+    Raise a one-line `UserError` unless the file ``path`` can be written.
+
+    Its directory is created if missing and a probe file written there (`check_writable`);
+    ``path`` must not be a directory. The command line and the benchmarks check their
+    output files with it before a run, not after it.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise UserError(f'{flag} {str(path)!r} is a directory; give a file name')
+    try:
+        check_writable(path.parent, flag)
+    except LaunchError as exc:
+        raise UserError(f'cannot write {flag} {str(path)!r}: {exc}') from None
 
 
 def remove_bag(path):

@@ -14,10 +14,7 @@ Results are saved after every run, so an interrupted study keeps what it finishe
 
 import argparse
 import json
-import os
 from pathlib import Path
-import platform
-import subprocess
 import sys
 import time
 
@@ -25,10 +22,11 @@ import numpy as np
 import yaml
 
 from puma_fuzzy_ctc.control.laws import Gains, MODES, default_gains
+from puma_fuzzy_ctc.machine import load_average, machine_details, source_commit
 from puma_fuzzy_ctc.tuning.cost import TuningCost, robustness
 from puma_fuzzy_ctc.tuning.search import DEFAULT_UPDATE, tune
 
-__all__ = ['VARIANTS', 'LABELS', 'machine', 'source_commit', 'run_study', 'paired_test',
+__all__ = ['VARIANTS', 'LABELS', 'run_study', 'paired_test',
            'tables', 'tuned_gains_file', 'plot_convergence', 'main']
 
 #: variant -> (method, update, b); the game's b is 1.9 unless a variant says otherwise.
@@ -40,39 +38,6 @@ LABELS = {'fuzzy': 'PD game (fuzzy update, b = 1.9)', 'max': 'PD game (MAX payof
           'fuzzy-b5': 'PD game (fuzzy update, b = 5)', 'default': 'hand-set defaults'}
 #: the variant whose best runs go into ``tuned_gains.yaml``: `tune`'s default
 DEFAULT_VARIANT = DEFAULT_UPDATE
-
-
-def machine():
-    """nproc, CPU model, Python and library versions, load average."""
-    import numba
-    import scipy
-    cpu = platform.processor() or ''
-    try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('model name'):
-                cpu = line.split(':', 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {'nproc': os.cpu_count(), 'cpu': cpu, 'python': platform.python_version(),
-            'numpy': np.__version__, 'scipy': scipy.__version__, 'numba': numba.__version__,
-            'numba_threads': numba.get_num_threads(),
-            'load_average': [round(v, 2) for v in os.getloadavg()]}
-
-
-def source_commit():
-    """Return the git commit of the package's sources and whether they differ from it."""
-    root = Path(__file__).resolve().parents[2]
-    try:
-        head = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=root, capture_output=True,
-                              text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(['git', 'status', '--porcelain', '--', 'puma_fuzzy_ctc',
-                                'config'], cwd=root, capture_output=True, text=True,
-                               timeout=10).stdout
-    except (OSError, subprocess.SubprocessError):
-        return {'commit': None, 'modified': None}
-    return {'commit': head or None,
-            'modified': sorted(line[3:] for line in dirty.splitlines() if line.strip())}
 
 
 def _save(path, data):
@@ -125,7 +90,7 @@ def run_study(out_dir, seeds=tuple(range(10)), modes=MODES, variants=('fuzzy', '
                          'duration': duration, 'monte_carlo': mc, 'mc_seed': mc_seed,
                          'budget': f'{population} x {generations} = '
                                    f'{population * generations} candidate evaluations'},
-            'command': command, 'source': source_commit(), 'machine': machine(),
+            'command': command, 'source': source_commit(), 'machine': machine_details(),
             'runs': {}, 'default': {}, 'robustness': {}}
     t_start = time.perf_counter()
     for mode in modes:
@@ -147,7 +112,7 @@ def run_study(out_dir, seeds=tuple(range(10)), modes=MODES, variants=('fuzzy', '
             _robustness(data, mode, variants, mc, mc_seed, duration, log)
         _save(raw_path, data)
     data['total_wall_time_s'] = round(time.perf_counter() - t_start, 1)
-    data['machine']['load_average_end'] = [round(v, 2) for v in os.getloadavg()]
+    data['machine']['load_average_end'] = load_average()
     _save(raw_path, data)
     return data
 

@@ -18,7 +18,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[2] / 'puma_fuzzy_ctc'
 
 #: Modules every layer may import.
-COMMON = {'errors', 'wire', 'resources', ''}
+COMMON = {'errors', 'wire', 'resources', 'machine', ''}
 #: Top-level aliases of layer modules, kept for the documented import paths.
 ALIASES = {'dynamics': 'model', 'params': 'model', 'fuzzy': 'control',
            'reference': 'control', 'simulate': 'simulation'}
@@ -34,8 +34,9 @@ ALLOWED = {
     'nodes': {'model', 'control', 'simulation', 'evaluation', 'tuning', 'bags', 'graph'},
     'cli': {'model', 'control', 'simulation', 'evaluation', 'tuning', 'bags', 'graph',
             'benchmarks'},
+    # not cli: the command line runs the benchmarks, so they must not import it back
     'benchmarks': {'model', 'control', 'simulation', 'evaluation', 'tuning', 'bags',
-                   'graph', 'nodes', 'cli'},
+                   'graph', 'nodes'},
 }
 ALLOWED.update({alias: {layer} for alias, layer in ALIASES.items()})
 #: Layers whose modules may import rclpy.
