@@ -15,6 +15,7 @@ from puma_fuzzy_ctc.evaluation.metrics import tracking_metrics
 from puma_fuzzy_ctc.model.params import load_parameter_set
 from puma_fuzzy_ctc.control.reference import load_scenario
 from puma_fuzzy_ctc.simulation.simulate import DEFAULT_DT, DEFAULT_SUBSTEPS, simulate
+from puma_fuzzy_ctc.simulation.tick import check_tick
 from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.machine import software_versions, source_commit
 
@@ -52,8 +53,7 @@ class ComparisonConfig:
         if self.monte_carlo < 0 or self.monte_carlo > 100000:
             raise UserError(f'--monte-carlo must be between 0 and 100000; got '
                             f'{self.monte_carlo}')
-        if int(self.substeps) != self.substeps or self.substeps < 1:
-            raise UserError(f'--substeps must be a positive integer; got {self.substeps}')
+        check_tick(self.dt, self.substeps, prefix='--')
         if self.duration < 0:
             raise UserError(f'--duration must be > 0; got {self.duration}')
         return self

@@ -37,6 +37,7 @@ from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.model import dynamics as dyn
 from puma_fuzzy_ctc.model.limits import POSITION_LIMITS, TORQUE_LIMITS
 from puma_fuzzy_ctc.model.params import N_PARAMS, as_param_array
+from puma_fuzzy_ctc.simulation.tick import check_tick
 
 __all__ = ['Drive', 'Plant', 'drive_tick', 'drive_torque', 'drive_integrate', 'DEFAULT_DT',
            'DEFAULT_SUBSTEPS', 'DIVERGENCE_LIMITS', 'HOLD_KP', 'HOLD_KD', 'EVENTS', 'N_DRIVE',
@@ -323,13 +324,8 @@ class Plant:
         p = as_param_array(params)
         if p.shape != (N_PARAMS,):
             raise UserError(f'plant params must be one parameter vector; got {p.shape}')
-        if not (np.isfinite(dt) and dt > 0):
-            raise UserError(f'dt must be > 0; got {dt}')
-        if int(substeps) != substeps or substeps < 1:
-            raise UserError(f'substeps must be a positive integer; got {substeps}')
         self.params = p
-        self.dt = float(dt)
-        self.substeps = int(substeps)
+        self.dt, self.substeps = check_tick(dt, substeps)
         self.set_drive(Drive() if drive is None else drive)
         self._x = np.full(N_STATE, np.nan)
         self._x[0:3] = dyn._joint_array('q0', q0)

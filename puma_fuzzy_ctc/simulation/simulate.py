@@ -27,6 +27,7 @@ from puma_fuzzy_ctc.control.fuzzy import SET_NAMES
 from puma_fuzzy_ctc.model.arrays import joint_vector
 from puma_fuzzy_ctc.model.params import N_PARAMS, as_param_array
 from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.simulation.tick import check_tick
 from puma_fuzzy_ctc.simulation.drive import (DEFAULT_DT, DEFAULT_SUBSTEPS, DIVERGENCE_LIMITS,
                                              EVENTS, N_STATE, Drive, Plant, drive_integrate,
                                              drive_torque)
@@ -161,10 +162,7 @@ def _check_gain_array(name, arr):
 
 def _checked_timing(scenario, dt, substeps, duration):
     """Check the control period, the RK4 substeps and the duration; return the duration."""
-    if not (np.isfinite(dt) and dt > 0):
-        raise UserError(f'dt must be > 0; got {dt}')
-    if int(substeps) != substeps or substeps < 1:
-        raise UserError(f'substeps must be a positive integer; got {substeps}')
+    check_tick(dt, substeps)
     duration = scenario.duration if duration is None else float(duration)
     if not (np.isfinite(duration) and duration > 0):
         raise UserError(f'duration must be > 0; got {duration}')
