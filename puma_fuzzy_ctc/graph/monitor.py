@@ -7,6 +7,11 @@ keeps the latest ``/diagnostics`` status of every node, watches the domain for a
 graph (`puma_fuzzy_ctc.graph.domain`), waits until the run's endpoints match, calls the
 managed nodes' lifecycle services and waits for figures and the plant's end. `Graph` adds
 the processes; `spin` calls its ``_check_processes`` so that every wait notices a death.
+
+This is the one module outside ``nodes/`` and ``benchmarks/`` that uses rclpy: the launcher
+sits below the command line, which may not import ``nodes/``. rclpy and the message types
+are imported inside the methods that start and use the node, so importing the module (and
+``graph/``) needs no ROS; test/packaging/test_layers.py keeps it the only one.
 """
 
 import os

@@ -1,5 +1,5 @@
 """
-The ROS 2 nodes: the only modules, besides the benchmarks, that import rclpy.
+The ROS 2 nodes: with the benchmarks and graph/monitor.py, the only modules importing rclpy.
 
 One node per module, named as its executable (``plant``, ``controller``, ``reference``,
 ``recorder``; ``replayer`` for ``puma-fuzzy-ctc replay``), each with a ``main`` the console

@@ -1,11 +1,15 @@
 """
 The layer rule of docs/architecture.md, and the rclpy-free core.
 
-Two checks. Statically, every ``puma_fuzzy_ctc`` import of every module names only a layer
-that its own layer may import (model <- control <- simulation <- evaluation / tuning /
-bags <- graph <- nodes and cli). Dynamically, every module outside ``nodes`` and
-``benchmarks`` imports in a fresh interpreter without pulling in rclpy, so modules this test
-session has already imported (the ROS tests import rclpy) cannot hide or fake an import.
+Three checks. Statically, every ``puma_fuzzy_ctc`` import of every module, at module level
+or inside a function, names only a layer that its own layer may import (model <- control
+<- simulation <- evaluation / tuning / bags <- graph <- nodes and cli); and every import of
+rclpy or of a ROS interface package, wherever it is written, is in ``nodes/``,
+``benchmarks/`` or ``graph/monitor.py`` (the launcher's own node, which imports rclpy in
+its methods only). Dynamically, every module outside ``nodes`` and ``benchmarks`` imports
+in a fresh interpreter without pulling in rclpy, so modules this test session has already
+imported (the ROS tests import rclpy) cannot hide or fake an import; that check cannot see
+an import inside a function, which is what the static one is for.
 """
 
 import ast
@@ -19,9 +23,6 @@ PACKAGE = Path(__file__).resolve().parents[2] / 'puma_fuzzy_ctc'
 
 #: Modules every layer may import.
 COMMON = {'errors', 'wire', 'resources', 'machine', ''}
-#: Top-level aliases of layer modules, kept for the documented import paths.
-ALIASES = {'dynamics': 'model', 'params': 'model', 'fuzzy': 'control',
-           'reference': 'control', 'simulate': 'simulation'}
 #: layer -> the layers it may import (besides itself and COMMON).
 ALLOWED = {
     'model': set(),
@@ -38,9 +39,13 @@ ALLOWED = {
     'benchmarks': {'model', 'control', 'simulation', 'evaluation', 'tuning', 'bags',
                    'graph', 'nodes'},
 }
-ALLOWED.update({alias: {layer} for alias, layer in ALIASES.items()})
-#: Layers whose modules may import rclpy.
+#: Layers whose modules may import rclpy (at module load too).
 ROS_LAYERS = ('nodes', 'benchmarks')
+#: Modules outside them that may import rclpy, inside functions only: the launcher's node.
+ROS_MODULES = {('graph', 'monitor')}
+#: Top-level packages that need a ROS installation: the client library and interfaces.
+ROS_PACKAGES = {'rclpy', 'rosidl_runtime_py', 'rosbag2_py', 'launch', 'launch_ros'}
+ROS_SUFFIXES = ('_msgs', '_srvs', '_interfaces')
 
 
 def _modules():
@@ -94,6 +99,52 @@ def test_imports_follow_the_layer_rule(path, parts):
     bad = [f'line {line}: imports {target}' for line, target in _imported(path, parts)
            if target not in allowed]
     assert not bad, f'{layer} may import only {sorted(allowed - {""})}: {bad}'
+
+
+def ros_imports(source):
+    """Yield ``(line, package)`` for each import of a ROS package in ``source``, anywhere."""
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level:
+            names = [node.module or '']
+        elif (isinstance(node, ast.Call) and getattr(node.func, 'attr', getattr(
+                node.func, 'id', None)) in ('import_module', '__import__') and node.args
+                and isinstance(node.args[0], ast.Constant)
+                and isinstance(node.args[0].value, str)):
+            names = [node.args[0].value]   # importlib.import_module('rclpy') counts too
+        else:
+            continue
+        for name in names:
+            top = name.split('.')[0]
+            if top in ROS_PACKAGES or top.endswith(ROS_SUFFIXES):
+                yield node.lineno, name
+
+
+CORE_SOURCES = [(path, parts) for path, parts in _modules()
+                if _layer(parts) not in ROS_LAYERS and parts not in ROS_MODULES]
+
+
+@pytest.mark.parametrize('path,parts', CORE_SOURCES,
+                         ids=[str(p.relative_to(PACKAGE)) for p, _ in CORE_SOURCES])
+def test_no_ros_import_below_the_nodes(path, parts):
+    """No rclpy in the core, not even inside a function (the fresh interpreter cannot see it)."""
+    bad = [f'line {line}: imports {name}' for line, name in ros_imports(path.read_text())]
+    assert not bad, (f'only nodes/, benchmarks/ and graph/monitor.py may import ROS '
+                     f'packages (docs/architecture.md): {bad}')
+
+
+def test_the_static_check_sees_imports_inside_functions():
+    """Positive control: the import a fresh interpreter never runs is still found."""
+    source = ('import numpy\n\n\ndef later():\n    import rclpy.node\n'
+              '    from diagnostic_msgs.msg import DiagnosticArray\n'
+              '    importlib.import_module("rclpy")\n    return DiagnosticArray\n')
+    assert list(ros_imports(source)) == [(5, 'rclpy.node'), (6, 'diagnostic_msgs.msg'),
+                                         (7, 'rclpy')]
+    assert list(ros_imports('import rclpy_like\nfrom rosbags import x\n')) == []
+    # and graph/monitor.py, the documented exception, does import rclpy in its methods
+    monitor = PACKAGE / 'graph' / 'monitor.py'
+    assert any(name == 'rclpy' for _, name in ros_imports(monitor.read_text()))
 
 
 def test_common_modules_import_no_layer():
