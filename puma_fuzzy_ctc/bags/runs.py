@@ -329,7 +329,7 @@ def read_run(path, joints=None, *, state_topic=None, command_topic=COMMAND_TOPIC
     """
     path = Path(path)
     joints, require = _check_arguments(joints, require)
-    jmap = JointMap.identity(len(joints)) if joint_map is None else joint_map
+    jmap = JointMap() if joint_map is None else joint_map   # the default: the identity
     if reference_frame not in ('model', 'driver'):
         raise BagError(f"reference_frame must be 'model' or 'driver'; got {reference_frame!r}")
     topics = TopicChoice(state_topic, command_topic, reference_topic)

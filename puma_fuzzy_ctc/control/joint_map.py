@@ -54,11 +54,6 @@ class JointMap:
         object.__setattr__(self, 'offsets', offsets)
         object.__setattr__(self, 'signs', signs)
 
-    @classmethod
-    def identity(cls, n=3):
-        """Return the map that changes nothing, for ``n`` joints."""
-        return cls((0.0,) * n, (1.0,) * n)
-
     @property
     def is_identity(self):
         """Whether every offset is 0 and every sign +1."""

@@ -341,9 +341,8 @@ class ControllerNode(ManagedNode):
 
     def _publish_diagnostics(self):
         fig = self.figures()
-        # ERROR: a latched fault (a gate's); WARN: stale or rejected input
-        level = (DiagnosticStatus.ERROR if fig.get('latched_fault') else
-                 DiagnosticStatus.WARN if self.stale and self._good_stamp is not None
+        # WARN: stale or rejected input (the controller holds no fault that would be ERROR)
+        level = (DiagnosticStatus.WARN if self.stale and self._good_stamp is not None
                  or fig['rejected_states'] else DiagnosticStatus.OK)
         self._diag_pub.publish(diagnostic_array(
             self, 'timing', level, f"mode={fig['mode']} cycles={fig['cycles']}", fig,
