@@ -69,14 +69,17 @@ def machine_details():
     -------
     dict
         ``nproc`` (logical CPUs), ``cpu`` (model name), ``memory_gib``, ``load_average``
-        (1, 5, 15 min, at the call), ``numba_threads``, the `software_versions`, and each
-        variable of `RECORDED_ENVIRONMENT` that is set. A detail the system does not give
-        is None.
+        (1, 5, 15 min, at the call), ``numba_threads`` (the threads numba's parallel
+        kernels may use: ``NUMBA_NUM_THREADS``, by default the cores), the
+        `software_versions`, and each variable of `RECORDED_ENVIRONMENT` that is set. A
+        detail the system does not give is None.
 
     """
     import numba
+    # the configured count, not numba.get_num_threads(): that call starts numba's threading
+    # layer, which a benchmark's process should not get from writing down its details
     info = {'nproc': os.cpu_count(), 'cpu': cpu_model(), 'memory_gib': _memory_gib(),
-            'load_average': load_average(), 'numba_threads': numba.get_num_threads(),
+            'load_average': load_average(), 'numba_threads': numba.config.NUMBA_NUM_THREADS,
             **software_versions()}
     info.update({var: os.environ[var] for var in RECORDED_ENVIRONMENT if var in os.environ})
     return info

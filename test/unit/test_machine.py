@@ -23,7 +23,7 @@ def test_machine_details_match_the_system():
     info = machine.machine_details()
     after = os.getloadavg()
     assert info['nproc'] == os.cpu_count()
-    assert info['numba_threads'] == numba.get_num_threads()
+    assert info['numba_threads'] == numba.get_num_threads()   # nothing here changes it
     assert info['numpy'] == numpy.__version__ and info['scipy'] == scipy.__version__
     assert info['numba'] == numba.__version__
     assert isinstance(info['cpu'], str) and info['cpu']
