@@ -109,20 +109,29 @@ def missing_states_warning(in_bag, steps, clock, thread_priority):
 
 
 def _run(args):
+    scenario, domain, namespace, bag = _prepare(args)
+    print(f'running {args.mode} on {scenario.name} for {scenario.duration:g} s '
+          f'({args.clock}); bag {bag}', flush=True)
+    outcome = _launch(args, scenario, domain, namespace, bag)
+    if isinstance(outcome, int):
+        return outcome
+    _report(args, scenario, bag, outcome)
+    for fault in outcome.faults:
+        print(f'fault: {fault}', file=sys.stderr)
+    return 1 if outcome.faults else 0
+
+
+def _prepare(args):
+    """Check every option before any process starts; return scenario, domain, ns, bag."""
     from pathlib import Path
 
-    import numpy as np
-
-    from puma_fuzzy_ctc.bags import read_run
-    from puma_fuzzy_ctc.graph.domain import check_namespace, requested_domain
-    from puma_fuzzy_ctc.graph.launcher import LaunchError, check_writable, remove_bag, run_graph
-    from puma_fuzzy_ctc.graph.params_file import check_params_file
-    from puma_fuzzy_ctc.evaluation.metrics import format_metrics_table, tracking_metrics
     from puma_fuzzy_ctc.control.reference import load_scenario
+    from puma_fuzzy_ctc.graph.domain import check_namespace, requested_domain
+    from puma_fuzzy_ctc.graph.launcher import LaunchError, check_writable, remove_bag
+    from puma_fuzzy_ctc.graph.params_file import check_params_file
 
     scenario = load_scenario(args.scenario, duration=args.duration)
-    duration = scenario.duration
-    domain_id, source = requested_domain(args.domain_id)
+    domain = requested_domain(args.domain_id)
     namespace = check_namespace(args.namespace)
     if args.thread_priority is not None and not 0 <= args.thread_priority <= 99:
         raise UserError(f'--thread-priority must be within 0..99 (0: normal scheduling); '
@@ -142,16 +151,22 @@ def _run(args):
             fresh = fresh_path(bag)
             print(f'{bag} exists; writing {fresh.name} instead (--force overwrites)')
             bag = fresh
-    print(f'running {args.mode} on {scenario.name} for {duration:g} s ({args.clock}); '
-          f'bag {bag}', flush=True)
+    return scenario, domain, namespace, bag
+
+
+def _launch(args, scenario, domain, namespace, bag):
+    """Run the graph; return its `RunOutcome`, or the exit code after a SIGTERM."""
+    from puma_fuzzy_ctc.graph.launcher import LaunchError, run_graph
+
+    domain_id, source = domain
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        outcome = run_graph(bag, args.mode, scenario, duration, args.clock,
-                            domain_id=domain_id, domain_source=source, namespace=namespace,
-                            params_file=args.params_file or None,
-                            connect_timeout=args.connect_timeout,
-                            fifo_priority=args.thread_priority,
-                            announce=lambda text: print(text, flush=True))
+        return run_graph(bag, args.mode, scenario, scenario.duration, args.clock,
+                         domain_id=domain_id, domain_source=source, namespace=namespace,
+                         params_file=args.params_file or None,
+                         connect_timeout=args.connect_timeout,
+                         fifo_priority=args.thread_priority,
+                         announce=lambda text: print(text, flush=True))
     except LaunchError as exc:
         raise UserError(str(exc)) from None
     except _Terminated:
@@ -160,6 +175,15 @@ def _run(args):
         return 128 + signal.SIGTERM
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _report(args, scenario, bag, outcome):
+    """Read the bag back: the error table, the run's figures, warnings and the plot."""
+    import numpy as np
+
+    from puma_fuzzy_ctc.bags import read_run
+    from puma_fuzzy_ctc.evaluation.metrics import format_metrics_table, tracking_metrics
+
     run = read_run(bag, require=('joint_states', 'reference'))
     q_ref = run.reference.sample(run.t)[0]
     keep = run.t >= 0
@@ -190,9 +214,6 @@ def _run(args):
     png = bag.parent / f'{bag.name}.png'
     _plot(png, run, q_ref, f'{scenario.name}: {label}, ROS graph')
     print(f'bag: {bag}\nplot: {png}\nlogs: {outcome.log_dir}')
-    for fault in outcome.faults:
-        print(f'fault: {fault}', file=sys.stderr)
-    return 1 if outcome.faults else 0
 
 
 def _plot(path, run, q_ref, title):
