@@ -24,8 +24,10 @@ $(VENV)/.testing: requirements-test.txt $(VENV)/.runtime
 run: $(VENV)/.runtime
 	$(BIN)/puma-fuzzy-ctc run --mode lyapunov --scenario step --duration 5 --out $(OUT)/run
 
+# LOAD=20: run the suite while a SCHED_FIFO spinner per CPU takes 20 % of it in bursts
+# (`puma-fuzzy-ctc load`, docs/reliability.md), as a busy shared host does.
 test: $(VENV)/.testing
-	$(BIN)/python -m pytest
+	$(if $(LOAD),$(BIN)/puma-fuzzy-ctc load --share $(LOAD) -- )$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 bench: $(VENV)/.runtime
 	$(BIN)/puma-fuzzy-ctc bench
