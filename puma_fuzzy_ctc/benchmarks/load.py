@@ -109,6 +109,7 @@ class BurstLoad:
         After the block: ``share``, ``period_ms``, ``priority``, ``seed``, ``cpus``,
         ``seconds``, ``policy`` (``fifo`` or ``normal`` per spinner), ``spinner_busy_share``
         (per spinner, %), ``cpu_busy_share`` and ``cpu_steal_share`` (all CPUs, %).
+
     """
 
     def __init__(self, share, period_ms=DEFAULT_PERIOD_MS, priority=DEFAULT_PRIORITY,

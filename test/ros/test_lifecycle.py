@@ -3,27 +3,18 @@ The controller and the plant as managed nodes, driven over the standard lifecycl
 
 A test-side node stands in for the other side of the loop (states for the controller,
 commands for the plant) and calls ``~/change_state`` / ``~/get_state`` as ``ros2 lifecycle``
-would. Domain ids 161-180 (the other ROS test files use 1-140 and 181-200); every wait is
+would. Domain ids from test/ros/harness.py's table; every wait is
 bounded and every process is stopped at the end.
 """
 
-import itertools
 import os
 
 import numpy as np
 import pytest
 
-from _peer import Peer, Q, start_node
 from puma_fuzzy_ctc.model.dynamics import Puma560
 
-_IDS = itertools.count()
-
-
-@pytest.fixture
-def domain_id():
-    """Return a domain id in 161..180, distinct for each test of this session."""
-    return 161 + (os.getpid() * 3 + next(_IDS)) % 20
-
+from harness import Probe, Q, start_node
 
 # lifecycle_msgs/Transition ids
 CONFIGURE, CLEANUP, ACTIVATE, DEACTIVATE = 1, 2, 3, 4
@@ -36,9 +27,9 @@ def test_controller_deactivates_and_resumes_over_the_lifecycle_services(
 
     Deactivation itself sends one last command, the gravity hold of the last state.
     """
-    procs.append(start_node('controller', domain_id, tmp_path, 'mode:=pd'))  # autostart
-    peer = Peer(domain_id, monkeypatch)
-    cmds = peer.commands['effort_controller/commands']
+    procs.append(start_node('controller', domain_id, tmp_path, args=('mode:=pd',)))  # autostart
+    peer = Probe(domain_id, monkeypatch, plant_states_only=True)
+    cmds = peer.commands_on['effort_controller/commands']
     try:
         assert peer.state_of('controller') == 'active'
         peer.publish_trajectory()
@@ -66,7 +57,7 @@ def test_controller_deactivates_and_resumes_over_the_lifecycle_services(
 
         assert peer.transition('controller', ACTIVATE)
         stamp = peer.publish_state()
-        peer.wait_for(lambda: len(cmds) > n_before, 10, procs, 'a command after activate')
+        peer.wait_for(lambda: len(cmds) > n_before, 30, procs, 'a command after activate')
         assert cmds[n_before][2] == stamp        # the first state after activation
     finally:
         peer.close()
@@ -75,9 +66,10 @@ def test_controller_deactivates_and_resumes_over_the_lifecycle_services(
 def test_cleanup_and_configure_reread_read_only_parameters(tmp_path, domain_id, procs,
                                                            monkeypatch):
     """``effort_controller`` is fixed while configured and re-read by configure."""
-    procs.append(start_node('controller', domain_id, tmp_path, 'mode:=pd'))
-    peer = Peer(domain_id, monkeypatch, command_topics=('effort_controller/commands',
-                                                        'forward_effort_controller/commands'))
+    procs.append(start_node('controller', domain_id, tmp_path, args=('mode:=pd',)))
+    peer = Probe(domain_id, monkeypatch, plant_states_only=True,
+                 command_topics=('effort_controller/commands',
+                                 'forward_effort_controller/commands'))
     try:
         assert peer.state_of('controller') == 'active'
         refused = peer.set_parameter('controller', 'effort_controller',
@@ -89,16 +81,16 @@ def test_cleanup_and_configure_reread_read_only_parameters(tmp_path, domain_id, 
         # no command topic while unconfigured (the graph may take a moment to show it)
         peer.wait_for(lambda: 'controller' not in {
             i.node_name for i in peer.node.get_publishers_info_by_topic(
-                '/effort_controller/commands')}, 10, procs, 'the command publisher gone')
+                '/effort_controller/commands')}, 30, procs, 'the command publisher gone')
         ok = peer.set_parameter('controller', 'effort_controller', 'forward_effort_controller')
         assert ok.successful, ok.reason
         assert peer.transition('controller', CONFIGURE)
         assert peer.transition('controller', ACTIVATE)
         peer.publish_trajectory()
-        new = peer.commands['forward_effort_controller/commands']
+        new = peer.commands_on['forward_effort_controller/commands']
         peer.wait_for(lambda: peer.publish_state() and len(new) >= 5, 30, procs,
                       'commands on the renamed controller topic')
-        assert not peer.commands['effort_controller/commands']
+        assert not peer.commands_on['effort_controller/commands']
         # an unavailable transition is refused, and the node lives on
         assert not peer.transition('controller', CONFIGURE)
         assert peer.state_of('controller') == 'active'
@@ -124,12 +116,12 @@ def test_plant_stops_and_resumes_stepping_and_holds_when_the_controller_deactiva
     after its own deactivation no state comes, and after activate states resume from the
     pose it stopped at.
     """
-    procs.append(start_node('reference', domain_id, tmp_path, 'scenario:=step'))
-    procs.append(start_node('controller', domain_id, tmp_path, 'mode:=pd',
-                            'diagnostics_rate_hz:=20.0'))
-    procs.append(start_node('plant', domain_id, tmp_path, 'start_min_subscribers:=2',
-                            'diagnostics_rate_hz:=20.0'))
-    peer = Peer(domain_id, monkeypatch)
+    procs.append(start_node('reference', domain_id, tmp_path, args=('scenario:=step',)))
+    procs.append(start_node('controller', domain_id, tmp_path, args=('mode:=pd',
+                            'diagnostics_rate_hz:=20.0')))
+    procs.append(start_node('plant', domain_id, tmp_path, args=('start_min_subscribers:=2',
+                            'diagnostics_rate_hz:=20.0')))
+    peer = Probe(domain_id, monkeypatch, plant_states_only=True)
     try:
         peer.wait_for(lambda: len(peer.states) > 300, 60, procs, 'the loop running')
         assert peer.state_of('plant') == 'active'
@@ -137,7 +129,7 @@ def test_plant_stops_and_resumes_stepping_and_holds_when_the_controller_deactiva
         assert peer.transition('controller', DEACTIVATE)
         # no command for command_timeout (20 ms): the drive's safe reaction holds the arm
         peer.wait_for(lambda: int(peer.diag.get('plant: timing', {}).get('hold_onsets', 0))
-                      >= 1, 10, procs, 'the plant holding after the controller stopped')
+                      >= 1, 30, procs, 'the plant holding after the controller stopped')
         n = len(peer.states)
         peer.spin(0.2)
         assert len(peer.states) > n             # the plant steps on, holding
@@ -145,13 +137,13 @@ def test_plant_stops_and_resumes_stepping_and_holds_when_the_controller_deactiva
         assert peer.transition('plant', DEACTIVATE)
         assert peer.state_of('plant') == 'inactive'
         peer.spin(0.3)
-        n, (_, last_stamp, last_q, _) = len(peer.states), peer.states[-1]
+        n, (_, last_stamp, last_q, _, _) = len(peer.states), peer.states[-1]
         peer.spin(0.5)
         assert len(peer.states) == n            # inactive: no stepping, no states
 
         assert peer.transition('plant', ACTIVATE)
-        peer.wait_for(lambda: len(peer.states) > n + 50, 10, procs, 'states after activate')
-        _, stamp, q, _ = peer.states[n]
+        peer.wait_for(lambda: len(peer.states) > n + 50, 30, procs, 'states after activate')
+        _, stamp, q, _, _ = peer.states[n]
         assert stamp > last_stamp
         # resumed from the pose it stopped at (one 1 ms step of the hold away)
         np.testing.assert_allclose(q, last_q, atol=1e-3)
@@ -170,9 +162,9 @@ def test_plant_tick_takes_the_newest_command_and_drops_one_sent_before_activatio
     then applied as sent (each state's ``effort`` is one of them) and their round trip and
     fresh steps are counted.
     """
-    procs.append(start_node('plant', domain_id, tmp_path, 'autostart:=false',
-                            'diagnostics_rate_hz:=20.0', 'command_timeout:=1.0'))
-    peer = Peer(domain_id, monkeypatch)
+    procs.append(start_node('plant', domain_id, tmp_path, args=('autostart:=false',
+                            'diagnostics_rate_hz:=20.0', 'command_timeout:=1.0')))
+    peer = Probe(domain_id, monkeypatch, plant_states_only=True)
     before, answer = (5.0, -7.0, 3.0), (2.0, 30.0, 4.0)   # within the torque limits
     try:
         assert peer.transition('plant', CONFIGURE)
@@ -182,19 +174,19 @@ def test_plant_tick_takes_the_newest_command_and_drops_one_sent_before_activatio
         peer.spin(0.3)   # received, well within command_timeout (1 s) of the activation
         assert peer.transition('plant', ACTIVATE)
         peer.wait_for(lambda: len(peer.states) > 20, 30, procs, 'states after activate')
-        first = [effort for _, _, _, effort in peer.states[:20]]
+        first = [s.effort for s in peer.states[:20]]
         assert all(not np.allclose(e, before) for e in first), 'the old command was applied'
         answered = 0
         while answered < 300:
             peer.spin(0.002)
-            _, stamp, _, _ = peer.states[-1]
+            stamp = peer.states[-1].stamp
             peer.publish_command(answer, tag=stamp)
             answered += 1
         peer.spin(0.3)
-        efforts = [effort for _, _, _, effort in peer.states[-200:]]
+        efforts = [s.effort for s in peer.states[-200:]]
         assert any(np.allclose(e, answer) for e in efforts), 'no answer was applied'
         peer.wait_for(lambda: int(peer.diag.get('plant: timing', {}).get('fresh', 0)) >= 1,
-                      10, procs, 'a fresh step counted')
+                      30, procs, 'a fresh step counted')
         diag = peer.diag['plant: timing']
         assert int(diag['inactive_commands']) >= 1
         assert float(diag['rtt_p50_ms']) > 0.0
@@ -210,8 +202,8 @@ def test_configured_plant_publishes_the_urdf_latched(tmp_path, domain_id, procs,
     from puma_fuzzy_ctc.nodes.qos import latched_qos
     from puma_fuzzy_ctc.resources import urdf_path
 
-    procs.append(start_node('plant', domain_id, tmp_path, 'start_min_subscribers:=5'))
-    peer = Peer(domain_id, monkeypatch)
+    procs.append(start_node('plant', domain_id, tmp_path, args=('start_min_subscribers:=5',)))
+    peer = Probe(domain_id, monkeypatch, plant_states_only=True)
     got = []
     try:
         # subscribed late, after the plant published it: transient local delivers it
@@ -220,7 +212,7 @@ def test_configured_plant_publishes_the_urdf_latched(tmp_path, domain_id, procs,
         peer.spin(0.5)
         peer.node.create_subscription(String, 'robot_description',
                                       lambda m: got.append(m.data), latched_qos())
-        peer.wait_for(lambda: got, 10, procs, 'the URDF')
+        peer.wait_for(lambda: got, 30, procs, 'the URDF')
         assert got == [urdf_path().read_text()]
         assert peer.state_of('plant') == 'inactive'   # configured, waiting for 5 readers
         (info,) = peer.node.get_publishers_info_by_topic('/robot_description')
@@ -239,10 +231,10 @@ def test_joint_offsets_and_signs_map_states_in_and_torques_out(tmp_path, domain_
     driver's signs.
     """
     offsets, signs = (0.3, 0.2, -0.1), (-1.0, 1.0, -1.0)
-    procs.append(start_node('controller', domain_id, tmp_path, 'mode:=pd',
-                            f'joint_offsets:={list(offsets)}', f'joint_signs:={list(signs)}'))
-    peer = Peer(domain_id, monkeypatch)
-    cmds = peer.commands['effort_controller/commands']
+    procs.append(start_node('controller', domain_id, tmp_path, args=('mode:=pd',
+                            f'joint_offsets:={list(offsets)}', f'joint_signs:={list(signs)}')))
+    peer = Probe(domain_id, monkeypatch, plant_states_only=True)
+    cmds = peer.commands_on['effort_controller/commands']
     q_driver = tuple(s * q + o for s, q, o in zip(signs, Q, offsets))
     try:
         peer.publish_trajectory()                       # in the model's angles: Q

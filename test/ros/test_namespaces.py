@@ -5,76 +5,40 @@ Each arm is a plant, a controller and a reference started with ``-r __ns:=/armN`
 package's params file (keyed ``/**/<node>``, so it applies in a namespace). The loop's
 topic names are relative, so ``/arm1`` and ``/arm2`` have their own ``joint_states``,
 ``effort_controller/commands`` and ``reference/trajectory``; only ``/diagnostics`` is
-shared, with statuses told apart by ``hardware_id`` and the ``node`` value. Domain ids
-181-200 (test_faults uses 101-140, test_ros_graph 1-100); every wait is bounded and every
-process is stopped at the end.
+shared, with statuses told apart by ``hardware_id`` and the ``node`` value. Domain ids of
+test/ros/harness.py's table; every wait is bounded and every process is stopped at the end.
 """
 
-import os
-import subprocess
 import time
 
-import pytest
-
-from puma_fuzzy_ctc.graph.launcher import executable_command, ros_environment, stop_process
-from puma_fuzzy_ctc.resources import config_path
+from puma_fuzzy_ctc.graph.launcher import stop_process
 from puma_fuzzy_ctc.wire import CONTROLLER_STATUS, PLANT_STATUS
+
+from harness import Probe, start_node
 
 ARMS = ('/arm1', '/arm2')
 _NS = 1_000_000_000
 
 
-@pytest.fixture
-def domain_id():
-    """Return a domain id in 181..200 for this test."""
-    return 181 + os.getpid() % 20
-
-
-def _start(name, ns, domain_id, log_dir, *params):
-    cmd = executable_command(name) + ['--ros-args', '-r', f'__ns:={ns}', '--params-file',
-                                      str(config_path('puma_fuzzy_ctc.yaml'))]
-    for p in params:
-        cmd += ['-p', p]
-    log = open(log_dir / f'{ns.strip("/")}_{name}.log', 'wb')
-    try:
-        return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log,
-                                stderr=subprocess.STDOUT, env=ros_environment(domain_id),
-                                start_new_session=True)
-    finally:
-        log.close()
-
-
-class _Watcher:
-    """A test-side node recording both arms' loop topics, the root ones and /diagnostics."""
+class _Watcher(Probe):
+    """The probe, recording both arms' loop topics and the root ones (none of its own)."""
 
     def __init__(self, domain_id, monkeypatch):
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
 
-        from puma_fuzzy_ctc.nodes._common import realtime_qos
+        from puma_fuzzy_ctc.nodes.qos import realtime_qos
 
-        monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('namespace_watcher', context=self.ctx)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
+        super().__init__(domain_id, monkeypatch, name='namespace_watcher', listen=False)
         self.stamps = {ns: set() for ns in ('',) + ARMS}     # state stamps per namespace
         self.tags = {ns: [] for ns in ('',) + ARMS}          # command stamp labels
-        self.diag = {}                                        # (name, node) -> status
+        self.by_node = {}                                     # (name, node) -> status
         for ns in ('',) + ARMS:
             # one-argument callbacks: rclpy passes message info to two-argument ones
             self.node.create_subscription(JointState, f'{ns}/joint_states',
                                           self._state_callback(ns), realtime_qos())
             self.node.create_subscription(Float64MultiArray, f'{ns}/effort_controller/commands',
                                           self._command_callback(ns), realtime_qos())
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
 
     def _state_callback(self, ns):
         stamps = self.stamps[ns]
@@ -85,34 +49,21 @@ class _Watcher:
         return lambda m: tags.append(m.layout.dim[0].label if m.layout.dim else '')
 
     def _on_diag(self, msg):
+        super()._on_diag(msg)
         for s in msg.status:
             values = {kv.key: kv.value for kv in s.values}
-            self.diag[(s.name, values.get('node'))] = (s.hardware_id, values)
-
-    def spin_until(self, predicate, timeout, alive, what):
-        end = time.monotonic() + timeout
-        while not predicate():
-            dead = [p.args[0] for p in alive if p.poll() is not None]
-            assert not dead, f'processes exited: {dead}'
-            assert time.monotonic() < end, f'timed out waiting for {what}'
-            self.executor.spin_once(timeout_sec=0.05)
+            self.by_node[(s.name, values.get('node'))] = (s.hardware_id, values)
 
     def drain(self, quiet, timeout):
         """Spin until nothing arrived for ``quiet`` seconds (at most ``timeout``)."""
         end = time.monotonic() + timeout
         last, count = time.monotonic(), -1
         while time.monotonic() < end and time.monotonic() - last < quiet:
-            self.executor.spin_once(timeout_sec=0.05)
+            self.spin(0.05)
             now = sum(len(v) for v in self.stamps.values()) + sum(
                 len(v) for v in self.tags.values())
             if now != count:
                 last, count = time.monotonic(), now
-
-    def close(self):
-        import rclpy
-        self.node.destroy_node()
-        self.executor.shutdown()
-        rclpy.try_shutdown(context=self.ctx)
 
 
 def _tag_stamp(label):
@@ -124,15 +75,17 @@ def test_two_namespaced_arms_run_side_by_side_without_cross_talk(tmp_path, domai
                                                                  procs, monkeypatch):
     scenarios = {'/arm1': 'step', '/arm2': 'ramp'}
     for ns in ARMS:
-        procs.append(_start('reference', ns, domain_id, tmp_path,
-                            f'scenario:={scenarios[ns]}'))
-        procs.append(_start('controller', ns, domain_id, tmp_path))
+        tag = '_' + ns.strip('/')
+        procs.append(start_node('reference', domain_id, tmp_path, namespace=ns, tag=tag,
+                                args=(f'scenario:={scenarios[ns]}',)))
+        procs.append(start_node('controller', domain_id, tmp_path, namespace=ns, tag=tag))
         # start condition: the controller and this test's watcher subscribed
-        procs.append(_start('plant', ns, domain_id, tmp_path, 'start_min_subscribers:=2'))
+        procs.append(start_node('plant', domain_id, tmp_path, namespace=ns, tag=tag,
+                                args=('start_min_subscribers:=2',)))
     watcher = _Watcher(domain_id, monkeypatch)
     try:
-        watcher.spin_until(lambda: all(len(watcher.tags[ns]) >= 300 for ns in ARMS), 180,
-                           procs, 'both arms to close their loops')
+        watcher.wait_for(lambda: all(len(watcher.tags[ns]) >= 300 for ns in ARMS), 180,
+                         procs, 'both arms to close their loops')
         for ns, other in (ARMS, ARMS[::-1]):
             # the graph: each loop topic's endpoints are the arm's own nodes (and the watcher)
             for topic, pub, sub in (('joint_states', 'plant', 'controller'),
@@ -146,20 +99,20 @@ def test_two_namespaced_arms_run_side_by_side_without_cross_talk(tmp_path, domai
                 assert pubs == {(ns, pub)}, (name, pubs)
                 assert (ns, sub) in subs and not any(n == other for n, _ in subs), subs
         # one /diagnostics for all: statuses named "<node>: <task>", told apart by node
-        watcher.spin_until(lambda: all((s, f'{ns}/{n}') in watcher.diag for ns in ARMS
-                                       for s, n in ((PLANT_STATUS, 'plant'),
-                                                    (CONTROLLER_STATUS, 'controller'))),
-                           30, procs, 'diagnostics of both arms')
+        watcher.wait_for(lambda: all((s, f'{ns}/{n}') in watcher.by_node for ns in ARMS
+                                     for s, n in ((PLANT_STATUS, 'plant'),
+                                                  (CONTROLLER_STATUS, 'controller'))),
+                         60, procs, 'diagnostics of both arms')
         # the controllers report at 1 Hz: the status first seen can predate their first
         # cycle, so wait (bounded) for one sent since their loops run
-        watcher.spin_until(lambda: all(
-            int(watcher.diag[(CONTROLLER_STATUS, f'{ns}/controller')][1]['cycles']) > 0
+        watcher.wait_for(lambda: all(
+            int(watcher.by_node[(CONTROLLER_STATUS, f'{ns}/controller')][1]['cycles']) > 0
             for ns in ARMS), 30, procs, 'controller diagnostics with cycles')
         for ns in ARMS:
-            hw, values = watcher.diag[(PLANT_STATUS, f'{ns}/plant')]
+            hw, values = watcher.by_node[(PLANT_STATUS, f'{ns}/plant')]
             assert hw == f'puma560_sim {ns}'
             assert values['running'] == 'True'
-            hw, values = watcher.diag[(CONTROLLER_STATUS, f'{ns}/controller')]
+            hw, values = watcher.by_node[(CONTROLLER_STATUS, f'{ns}/controller')]
             assert hw == f'puma560 {ns}'
             assert int(values['cycles']) > 0
         # stop the loops, then take what is still queued (the watcher lags at 4 kHz)

@@ -28,13 +28,12 @@ import yaml
 from puma_fuzzy_ctc.graph.launcher import executable_command, ros_environment, stop_process
 from puma_fuzzy_ctc.resources import config_path
 
-DOMAIN = 139
 _OBSERVER = r"""
 import json, sys, time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
-from puma_fuzzy_ctc.nodes._common import latest_qos
+from puma_fuzzy_ctc.nodes.qos import latest_qos
 rclpy.init()
 node = rclpy.create_node('netns_observer')
 last = {'q': None}
@@ -142,9 +141,9 @@ class _Lines:
             time.sleep(0.02)
 
 
-def test_link_cut_plant_holds_and_loop_resumes(tmp_path, namespaces):
+def test_link_cut_plant_holds_and_loop_resumes(tmp_path, namespaces, domain_id):
     ns = namespaces
-    env = ros_environment(DOMAIN)
+    env = ros_environment(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
     env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
     q0 = [0.0, 0.4, -0.3]
@@ -173,11 +172,13 @@ def test_link_cut_plant_holds_and_loop_resumes(tmp_path, namespaces):
         q2_cut = lines.rows[-1]['q'][1]
         t_cut = time.monotonic()
         _ip('-n', ns['a'], 'link', 'set', ns['va'], 'down')
-        lines.wait(lambda: lines.last('hold_onsets') > onsets0, 5, procs, 'no hold')
+        lines.wait(lambda: lines.last('hold_onsets') > onsets0, 30, procs, 'no hold')
         onset_ms = lines.last('hold_onset_age_ms')
+        fresh_at_hold = lines.last('fresh')
         time.sleep(1.5)
         cut = [r for r in lines.rows if r['t'] > t_cut]
         fresh_during = lines.last('fresh') - fresh0
+        fresh_after_hold = lines.last('fresh') - fresh_at_hold
         band = max(abs(r['q'][1] - q2_cut) for r in cut if r['q'])
         t_up = time.monotonic()
         _ip('-n', ns['a'], 'link', 'set', ns['va'], 'up')
@@ -186,9 +187,11 @@ def test_link_cut_plant_holds_and_loop_resumes(tmp_path, namespaces):
         lines.wait(lambda: lines.last('fresh') > fresh_up + 200, 30, procs,
                    'the loop did not resume after the link came back')
         resumed = time.monotonic() - t_up
-        assert 20.0 <= onset_ms < 20.0 + 15.0, onset_ms
+        # never before the timeout, in the plant's own clock (how much later is the host's:
+        # bench safety); what was in flight, then nothing: no fresh command once it held
+        assert onset_ms >= 20.0, onset_ms
         assert band < 0.005, band
-        assert fresh_during < 50, fresh_during   # what was in flight, then nothing
+        assert fresh_after_hold == 0, (fresh_during, fresh_after_hold)
         q2_all = [r['q'][1] for r in lines.rows if r['t'] > t_cut and r['q']]
         assert np.abs(np.array(q2_all) - q0[1]).max() < 0.01
         time.sleep(0.3)

@@ -5,24 +5,12 @@ ros2_control's joint_state_broadcaster offers a reliable writer, but a sensor-st
 may publish best effort, which a reliable reader never matches. The controller's state
 subscription and the plant's command subscription are reliable while every publisher is,
 and best effort as soon as one is (`puma_fuzzy_ctc.nodes.qos.AdaptiveSubscription`).
-Domain ids 161-180, shared with test_lifecycle (distinct per test); bounded waits.
+Domain ids from test/ros/harness.py's table; bounded waits.
 """
 
-import itertools
-import os
-
-import pytest
 from rclpy.qos import ReliabilityPolicy
 
-from _peer import Peer, start_node
-
-_IDS = itertools.count(10)
-
-
-@pytest.fixture
-def domain_id():
-    """Return a domain id in 161..180, distinct from test_lifecycle's of this session."""
-    return 161 + (os.getpid() * 3 + next(_IDS)) % 20
+from harness import Probe, start_node
 
 
 def _reliability(peer, topic, node):
@@ -32,15 +20,16 @@ def _reliability(peer, topic, node):
 
 def test_best_effort_state_publisher_feeds_the_controller(tmp_path, domain_id, procs,
                                                           monkeypatch):
-    procs.append(start_node('controller', domain_id, tmp_path, 'mode:=pd'))
-    peer = Peer(domain_id, monkeypatch, state_reliability=ReliabilityPolicy.BEST_EFFORT)
-    cmds = peer.commands['effort_controller/commands']
+    procs.append(start_node('controller', domain_id, tmp_path, args=('mode:=pd',)))
+    peer = Probe(domain_id, monkeypatch, plant_states_only=True,
+                 state_reliability=ReliabilityPolicy.BEST_EFFORT)
+    cmds = peer.commands_on['effort_controller/commands']
     try:
         peer.publish_trajectory()
         # the controller re-subscribes best effort within its 1 s look at the offers
         peer.wait_for(lambda: _reliability(peer, '/joint_states', 'controller')
                       == {ReliabilityPolicy.BEST_EFFORT}, 30, procs, 'a best-effort reader')
-        peer.wait_for(lambda: peer.state_pub.get_subscription_count() >= 1, 10, procs,
+        peer.wait_for(lambda: peer.state_pub.get_subscription_count() >= 1, 30, procs,
                       'the state publisher matched')
         stamps = []
         peer.wait_for(lambda: stamps.append(peer.publish_state()) or len(cmds) >= 20, 30,
@@ -52,8 +41,9 @@ def test_best_effort_state_publisher_feeds_the_controller(tmp_path, domain_id, p
 
 def test_best_effort_command_publisher_drives_the_plant(tmp_path, domain_id, procs,
                                                         monkeypatch):
-    procs.append(start_node('plant', domain_id, tmp_path, 'start_min_subscribers:=1'))
-    peer = Peer(domain_id, monkeypatch, command_reliability=ReliabilityPolicy.BEST_EFFORT)
+    procs.append(start_node('plant', domain_id, tmp_path, args=('start_min_subscribers:=1',)))
+    peer = Probe(domain_id, monkeypatch, plant_states_only=True,
+                 command_reliability=ReliabilityPolicy.BEST_EFFORT)
     try:
         peer.wait_for(lambda: _reliability(peer, '/effort_controller/commands', 'plant')
                       == {ReliabilityPolicy.BEST_EFFORT}, 30, procs, 'a best-effort reader')
@@ -61,6 +51,6 @@ def test_best_effort_command_publisher_drives_the_plant(tmp_path, domain_id, pro
                       30, procs, 'the plant running and matched')
         tau = (1.5, -2.5, 3.5)   # applied torque shows as the states' effort
         peer.wait_for(lambda: peer.publish_command(tau) or any(
-            s[3] == tau for s in peer.states), 10, procs, 'the command applied')
+            s.effort == tau for s in peer.states), 30, procs, 'the command applied')
     finally:
         peer.close()

@@ -4,7 +4,7 @@
 A short lockstep ``puma-fuzzy-ctc run`` records a bag (the recorder stores the controller's
 parameters with it); replaying it with the recorded mode and gains must give the recorded
 commands to 1e-9 N m (the same node code on the same states, stamps and reference), and
-another mode must differ. Each command runs in its own ROS domain (141-160), discovery on
+another mode must differ. Each command runs in its own ROS domain (71-78, harness.py), discovery on
 this host only, with bounded waits; no process of those domains may be left afterwards.
 """
 
@@ -47,9 +47,9 @@ def _processes_in_domain(domain):
 def lockstep_bag(tmp_path_factory):
     out = tmp_path_factory.mktemp('run')
     res = _cli('run', '--clock', 'lockstep', '--mode', 'flc', '--scenario', 'step',
-               '--duration', '0.25', '--out', out, '--name', 'flc', '--domain-id', 141)
+               '--duration', '0.25', '--out', out, '--name', 'flc', '--domain-id', 71)
     assert res.returncode == 0, res.stdout + res.stderr
-    assert not _processes_in_domain(141)
+    assert not _processes_in_domain(71)
     return out / 'flc'
 
 
@@ -65,7 +65,7 @@ def _replay(bag, tmp_path, domain, *extra):
 def test_same_controller_reproduces_the_recorded_commands(lockstep_bag, tmp_path):
     src = read_run(lockstep_bag)
     assert src.controller_parameters['mode'] == 'flc'    # stored by the recorder
-    fig, _ = _replay(lockstep_bag, tmp_path, 142)        # mode and gains from the bag
+    fig, _ = _replay(lockstep_bag, tmp_path, 72)        # mode and gains from the bag
     assert fig['mode'] == 'flc'
     n = int(np.unique(src.command_state_stamp[src.command_state_stamp >= 0]).size)
     assert fig['states_replayed'] == src.stamp.size and fig['states_unanswered'] == 0
@@ -80,7 +80,7 @@ def test_same_controller_reproduces_the_recorded_commands(lockstep_bag, tmp_path
 
 
 def test_another_mode_gives_what_if_torques_and_a_plot(lockstep_bag, tmp_path):
-    fig, res = _replay(lockstep_bag, tmp_path, 143, '--mode', 'pd')
+    fig, res = _replay(lockstep_bag, tmp_path, 73, '--mode', 'pd')
     assert fig['mode'] == 'pd' and fig['commands_compared'] > 200
     assert max(fig['max_abs_difference_nm']) > 1.0     # pd's law is not flc's
     png = next((tmp_path / 'out_143').glob('*_torques.png'))
@@ -89,14 +89,14 @@ def test_another_mode_gives_what_if_torques_and_a_plot(lockstep_bag, tmp_path):
 
 
 def test_bad_input_is_one_line(lockstep_bag, tmp_path):
-    res = _cli('replay', tmp_path / 'nope', '--out', tmp_path / 'o', '--domain-id', 144)
+    res = _cli('replay', tmp_path / 'nope', '--out', tmp_path / 'o', '--domain-id', 74)
     assert res.returncode == 2 and 'bag not found' in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
-    res = _cli('replay', lockstep_bag, '--out', tmp_path / 'o', '--domain-id', 144,
+    res = _cli('replay', lockstep_bag, '--out', tmp_path / 'o', '--domain-id', 74,
                '--joints', 'joint_1', 'joint_2', 'elbow')
     assert res.returncode == 2 and 'has no joint elbow' in res.stderr
     assert 'Traceback' not in res.stderr
-    assert not _processes_in_domain(144)
+    assert not _processes_in_domain(74)
 
 
 def _foreign_bag(path, src):
@@ -129,7 +129,7 @@ def _foreign_bag(path, src):
 def test_foreign_bag_with_a_scenario(lockstep_bag, tmp_path):
     src = read_run(lockstep_bag)
     bag = _foreign_bag(tmp_path / 'arm', src)
-    fig, res = _replay(bag, tmp_path, 145, '--mode', 'flc', '--scenario', 'step')
+    fig, res = _replay(bag, tmp_path, 75, '--mode', 'flc', '--scenario', 'step')
     assert fig['states_topic'] == '/arm/joint_states'
     assert fig['states_replayed'] == src.stamp.size and fig['states_unanswered'] == 0
     assert fig['commands_compared'] == 0 and 'nothing to compare' in res.stdout
@@ -189,12 +189,12 @@ def test_states_the_controller_refuses_stop_the_replay_in_one_line(lockstep_bag,
                 velocity=np.zeros(0), effort=np.zeros(0))
             w.write(c, k, bytes(ts.serialize_cdr(m, 'sensor_msgs/msg/JointState')))
     res = _cli('replay', tmp_path / 'b', '--mode', 'flc', '--scenario', 'step',
-               '--out', tmp_path / 'o', '--domain-id', 146)
+               '--out', tmp_path / 'o', '--domain-id', 76)
     assert res.returncode == 2, res.stdout + res.stderr
     errors = [ln for ln in res.stderr.splitlines() if 'error:' in ln]
     assert len(errors) == 1 and 'answered none of the first 3 states' in errors[0], res.stderr
     assert 'Traceback' not in res.stderr
-    assert not _processes_in_domain(146)
+    assert not _processes_in_domain(76)
 
 
 def test_controller_parameters_for_the_replay(lockstep_bag):
@@ -229,8 +229,8 @@ def test_rules_file_parameter_replaces_the_fuzzy_table(lockstep_bag, tmp_path):
     table.write_text(res.stdout)
     # flc and lyapunov differ only by their table (same default gains), so the recorded flc
     # commands are reproduced once lyapunov mode runs on the flc table, and not without it
-    fig, _ = _replay(lockstep_bag, tmp_path, 147, '--mode', 'lyapunov', '--rules', table)
+    fig, _ = _replay(lockstep_bag, tmp_path, 77, '--mode', 'lyapunov', '--rules', table)
     assert fig['commands_compared'] > 200
     assert max(fig['max_abs_difference_nm']) <= 1e-9, fig['max_abs_difference_nm']
-    fig, _ = _replay(lockstep_bag, tmp_path, 148, '--mode', 'lyapunov')
+    fig, _ = _replay(lockstep_bag, tmp_path, 78, '--mode', 'lyapunov')
     assert max(fig['max_abs_difference_nm']) > 1e-3

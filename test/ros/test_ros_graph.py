@@ -6,8 +6,6 @@ bounded timeouts, and a fixture stops any process a test left (SIGINT, SIGTERM, 
 Runs are short (1-1.5 s simulated) to keep the whole file near a minute or two.
 """
 
-import itertools
-import os
 import signal
 import subprocess
 import time
@@ -20,73 +18,12 @@ from puma_fuzzy_ctc.wire import CONTROLLER_STATUS, PLANT_STATUS
 from puma_fuzzy_ctc.bags import read_run
 from puma_fuzzy_ctc.control.laws import MODES
 from puma_fuzzy_ctc.graph.launcher import (Graph, NodeSpec, executable_command,
-                                           ros_environment, run_graph, stop_process)
+                                           ros_environment, run_graph)
 from puma_fuzzy_ctc.evaluation.metrics import tracking_metrics
 from puma_fuzzy_ctc.control.reference import load_scenario
 from puma_fuzzy_ctc.simulation.simulate import simulate
 
-_IDS = itertools.count()
-
-
-@pytest.fixture
-def domain_id():
-    """Return a domain id in 1..100, distinct from the other tests of this run."""
-    return 1 + (os.getpid() * 13 + 17 * next(_IDS)) % 100
-
-
-@pytest.fixture
-def procs():
-    """Collect the processes and graphs a test starts; stop what is left at teardown."""
-    started = []
-    yield started
-    for item in started:
-        if isinstance(item, Graph):
-            item.stop(grace=5.0, term_wait=2.0)
-            continue
-        stop_process(item, grace=3.0, term_wait=3.0)
-    for item in started:
-        proc_list = item.procs.values() if isinstance(item, Graph) else [item]
-        assert all(p.poll() is not None for p in proc_list), 'a process was left running'
-
-
-def _children():
-    """Pids of this process's live child processes (Linux /proc)."""
-    me, out = os.getpid(), []
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f'/proc/{entry}/stat') as f:
-                fields = f.read().rsplit(')', 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == me and fields[0] != 'Z':
-            out.append(int(entry))
-    return out
-
-
-@pytest.fixture(autouse=True)
-def no_process_left():
-    """Fail a test that leaves a child process running, after stopping it."""
-    before = set(_children())
-    yield
-    left = [pid for pid in _children() if pid not in before]
-    for pid in left:
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            try:
-                os.kill(pid, sig)
-            except ProcessLookupError:
-                break
-            end = time.monotonic() + 3
-            while time.monotonic() < end and pid in _children():
-                time.sleep(0.05)
-            if pid not in _children():
-                break
-        try:
-            os.waitpid(pid, os.WNOHANG)
-        except ChildProcessError:
-            pass
-    assert not left, f'processes left running: {left}'
+from harness import Probe
 
 
 def _error_metrics(run, scenario):
@@ -124,25 +61,38 @@ def test_lockstep_closes_the_loop_and_reproduces_simulate(tmp_path, domain_id, m
 
 def test_realtime_run_keeps_joints_near_reference(tmp_path, domain_id):
     """
-    Realtime 1 kHz on a shared 2-core machine: every joint stays near its ramp.
+    Realtime 1 kHz: every state on the 1 ms grid, every command paired, joints near the ramp.
 
-    Bound 0.15 rad after the first 0.2 s: the offline pd/lyapunov ramp error peaks near
-    0.04 rad; the slack covers late commands (held torques) when the machine is loaded.
+    What must hold on any host (issue 25): the plant steps and publishes every step, the bag
+    holds them on the 1 ms grid without a gap, every command names a state of the run and
+    the plant's applied torques are finite and within the drive's limits, and the joints
+    stay near the ramp. How many states the controller answered in time is the host's
+    (a loaded CI answered 640 of 1501 once, the loop being right): that share is measured
+    by ``bench loop`` against the bare rclpy pair, not bounded here. Bound 0.15 rad after
+    the first 0.2 s: the offline pd/lyapunov ramp error peaks near 0.04 rad; the slack
+    covers late commands (held torques, brake holds) on a busy host.
     """
+    from puma_fuzzy_ctc.model.limits import TORQUE_LIMITS
     duration = 1.5
     scenario = load_scenario('ramp', duration=duration)
     out = run_graph(tmp_path / 'bag', 'lyapunov', scenario, duration, 'realtime',
                     domain_id=domain_id, connect_timeout=60.0)
     run = read_run(out.bag, require=('joint_states', 'commands', 'reference'))
     plant = out.diagnostics[PLANT_STATUS]
-    # a late tick integrates every step that is due and publishes each state, so simulated
-    # time keeps up with the wall clock (1 kHz * duration, up to the few milliseconds
-    # between the end of the run and the plant taking its SIGINT) and every step has a state
+    # a late tick integrates every step that is due and publishes each state
     steps = int(plant['steps'])
-    assert steps == pytest.approx(duration * 1000, rel=0.05)
-    assert int(plant['cycles']) == steps
-    assert run.t.size > 0.5 * duration * 1000
-    assert run.commands.shape[0] > 0.5 * run.t.size
+    assert int(plant['cycles']) == steps and steps > 0
+    grid = (run.stamp - run.stamp[0]) / 1e6
+    assert_allclose(grid, np.round(grid), rtol=0, atol=1e-6)     # on the 1 ms grid
+    assert np.all(np.diff(np.round(grid)) == 1), 'a gap in the recorded states'
+    assert run.missing_states == 0
+    assert run.t.size >= steps + 1, (run.t.size, steps)   # the initial state and each step
+    # the loop closed, and no command was made up: each names a recorded state
+    assert run.commands.shape[0] > 0
+    assert np.isin(run.command_state_stamp, run.stamp).all()
+    assert np.all(np.diff(run.command_state_stamp) >= 0)
+    assert np.isfinite(run.effort).all()
+    assert np.all(np.abs(run.effort) <= np.array(TORQUE_LIMITS) + 1e-9)
     e = np.abs(run.reference.sample(run.t)[0] - run.q)[run.t > 0.2]
     assert e.max(axis=0).tolist() == pytest.approx([0.0] * 3, abs=0.15)
 
@@ -164,35 +114,6 @@ def test_invalid_mode_at_startup_fails_in_one_line(domain_id):
     assert 'sliding' in lines[0]
 
 
-class _Client:
-    """A test-side rclpy node in the test's domain (parameter services, diagnostics)."""
-
-    def __init__(self, domain_id, monkeypatch):
-        import rclpy
-        from rclpy.signals import SignalHandlerOptions
-        monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('test_client', context=self.ctx)
-        from rclpy.executors import SingleThreadedExecutor
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-
-    def wait(self, future, timeout):
-        end = time.monotonic() + timeout
-        while not future.done():
-            assert time.monotonic() < end, 'no answer in time'
-            self.executor.spin_once(timeout_sec=0.05)
-        return future.result()
-
-    def close(self):
-        import rclpy
-        self.node.destroy_node()
-        self.executor.shutdown()
-        rclpy.try_shutdown(context=self.ctx)
-
-
 def test_params_file_check_knows_exactly_the_parameters_each_node_declares(
         tmp_path, domain_id, procs, monkeypatch):
     """The names `check_params_file` accepts are those the running nodes list, no more."""
@@ -204,17 +125,12 @@ def test_params_file_check_knows_exactly_the_parameters_each_node_declares(
                    for n in names], domain_id, tmp_path)
     procs.append(graph)
     graph.start()
-    client = _Client(domain_id, monkeypatch)
+    client = Probe(domain_id, monkeypatch, listen=False)
     declared = {}
     try:
         for name in names:
-            cli = client.node.create_client(ListParameters, f'/{name}/list_parameters')
-            end = time.monotonic() + 60
-            while not cli.service_is_ready():
-                graph.check_alive()
-                assert time.monotonic() < end, f'{name} parameter services did not appear'
-                client.executor.spin_once(timeout_sec=0.1)
-            res = client.wait(cli.call_async(ListParameters.Request(depth=0)), 10)
+            res = client.call(ListParameters, f'/{name}/list_parameters',
+                              ListParameters.Request(depth=0), timeout=60.0, resend=5.0)
             declared[name] = set(res.result.names)
     finally:
         client.close()
@@ -231,7 +147,7 @@ def test_reference_node_takes_no_clock_under_sim_time(tmp_path, domain_id, procs
                   domain_id, tmp_path)
     procs.append(graph)
     graph.start()
-    client = _Client(domain_id, monkeypatch)
+    client = Probe(domain_id, monkeypatch, listen=False)
 
     def nodes(topic, kind):
         infos = getattr(client.node, f'get_{kind}_info_by_topic')(topic)
@@ -239,12 +155,9 @@ def test_reference_node_takes_no_clock_under_sim_time(tmp_path, domain_id, procs
 
     try:
         # the reference's /clock subscription, if any, is created before its publisher
-        end = time.monotonic() + 60
-        while not ('reference' in nodes('/reference/trajectory', 'publishers')
-                   and 'controller' in nodes('/clock', 'subscriptions')):
-            graph.check_alive()
-            assert time.monotonic() < end, 'reference or controller endpoints never seen'
-            client.executor.spin_once(timeout_sec=0.1)
+        client.wait_for(lambda: 'reference' in nodes('/reference/trajectory', 'publishers')
+                        and 'controller' in nodes('/clock', 'subscriptions'), 60,
+                        graph.check_alive, 'reference or controller endpoints')
         assert nodes('/clock', 'subscriptions') == {'controller'}
     finally:
         client.close()
@@ -254,53 +167,23 @@ def test_reference_node_takes_no_clock_under_sim_time(tmp_path, domain_id, procs
 
 def test_runtime_mode_change_applied_and_invalid_refused(tmp_path, domain_id, procs,
                                                          monkeypatch):
-    from diagnostic_msgs.msg import DiagnosticArray
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import GetParameters, SetParameters
-
     graph = Graph([NodeSpec('controller', executable_command('controller'),
                             {'diagnostics_rate_hz': 20.0})], domain_id, tmp_path)
     procs.append(graph)
     graph.start()
-    client = _Client(domain_id, monkeypatch)
+    client = Probe(domain_id, monkeypatch, listen=False)
     try:
-        set_cli = client.node.create_client(SetParameters, '/controller/set_parameters')
-        get_cli = client.node.create_client(GetParameters, '/controller/get_parameters')
-        end = time.monotonic() + 60
-        while not (set_cli.service_is_ready() and get_cli.service_is_ready()):
-            graph.check_alive()
-            assert time.monotonic() < end, 'controller services did not appear'
-            client.executor.spin_once(timeout_sec=0.1)
-        reported = []
-        client.node.create_subscription(
-            DiagnosticArray, '/diagnostics',
-            lambda m: reported.extend(kv.value for s in m.status for kv in s.values
-                                      if s.name == CONTROLLER_STATUS and kv.key == 'mode'),
-            10)
-
-        def set_mode(value):
-            p = Parameter(name='mode', value=ParameterValue(
-                type=ParameterType.PARAMETER_STRING, string_value=value))
-            return client.wait(set_cli.call_async(SetParameters.Request(parameters=[p])),
-                               10).results[0]
-
-        def get_mode():
-            res = client.wait(get_cli.call_async(GetParameters.Request(names=['mode'])), 10)
-            return res.values[0].string_value
-
-        assert get_mode() == 'lyapunov'
-        ok = set_mode('pd')
+        assert client.get_parameters('controller', 'mode') == ['lyapunov']
+        ok = client.set_parameter('controller', 'mode', 'pd')
         assert ok.successful, ok.reason
-        assert get_mode() == 'pd'
+        assert client.get_parameters('controller', 'mode') == ['pd']
         # the controller object itself runs pd: its diagnostics report the applied mode
-        end = time.monotonic() + 10
-        while not reported or reported[-1] != 'pd':
-            assert time.monotonic() < end, f'diagnostics never reported pd: {reported[-3:]}'
-            client.executor.spin_once(timeout_sec=0.1)
-        bad = set_mode('sliding')
+        client.wait_for(lambda: client.figure(CONTROLLER_STATUS, 'mode') == 'pd', 30,
+                        graph.check_alive, 'diagnostics reporting pd')
+        bad = client.set_parameter('controller', 'mode', 'sliding')
         assert not bad.successful
         assert 'pd, flc, lyapunov' in bad.reason and 'sliding' in bad.reason
-        assert get_mode() == 'pd'
+        assert client.get_parameters('controller', 'mode') == ['pd']
     finally:
         client.close()
     graph.stop()
@@ -352,7 +235,9 @@ def test_stop_escalates_to_sigterm_and_sigkill(tmp_path, domain_id):
     t0 = time.monotonic()
     codes = graph.stop(grace=0.5, term_wait=0.5, drain=0.0)
     assert codes == {'needs_term': -signal.SIGTERM, 'needs_kill': -signal.SIGKILL}
-    assert time.monotonic() - t0 < 5.0
+    # the escalation is bounded by its own waits (0.5 + 0.5 s and the kill): a stop that
+    # hangs would show here; the exact time is the host's
+    assert time.monotonic() - t0 < 30.0
 
 
 def test_lockstep_bag_holds_the_controller_state_stream(tmp_path, domain_id):

@@ -2,13 +2,13 @@
 ``puma-fuzzy-ctc run`` against other runs, SIGTERM and a dying controller (issue 13).
 
 Real runs of the command line (items 2 and 7) and of `run_graph` (the launcher's side of
-item 1), in domains 201..230 or probed ones, with bounded waits; every process a test
-starts is stopped and checked gone. A bag holds the states of one plant exactly when its
-stamps lie on one 1 ms grid: two realtime plants started at different moments stamp on two
-grids with an arbitrary phase between them (the plant stamps start + k x 1 ms).
+item 1), in domains of test/ros/harness.py's table or probed ones, with bounded waits;
+every process a test starts is stopped and checked gone. A bag holds the states of one
+plant exactly when its stamps lie on one 1 ms grid: two realtime plants started at different
+moments stamp on two grids with an arbitrary phase between them (the plant stamps start +
+k x 1 ms).
 """
 
-import itertools
 import os
 import signal
 import subprocess
@@ -23,14 +23,6 @@ from puma_fuzzy_ctc.bags import read_run
 from puma_fuzzy_ctc.control.reference import load_scenario
 from puma_fuzzy_ctc.graph.launcher import run_graph, stop_process
 from puma_fuzzy_ctc.wire import PLANT_STATUS
-
-_IDS = itertools.count()
-
-
-@pytest.fixture
-def domain_id():
-    """Return a domain id in 201..230, distinct for each test of this session."""
-    return 211 + (os.getpid() * 3 + next(_IDS)) % 20
 
 
 def _start_run(out, *args, env=None):
