@@ -27,8 +27,8 @@ import subprocess
 import sys
 import time
 
-__all__ = ['BurstLoad', 'DEFAULT_PERIOD_MS', 'DEFAULT_PRIORITY', 'cpu_times', 'steal_share',
-           'busy_share', 'check_share']
+__all__ = ['BurstLoad', 'Background', 'DEFAULT_PERIOD_MS', 'DEFAULT_PRIORITY', 'cpu_times',
+           'steal_share', 'busy_share', 'check_share']
 
 #: Scheduling priority of the spinners: above every thread of the loop (plant tick 51).
 DEFAULT_PRIORITY = 90
@@ -183,6 +183,32 @@ class BurstLoad:
                 f"{r['period_ms']:g} ms ({policy}, priority {r['priority']}, seed {r['seed']}) "
                 f"for {r['seconds']:.0f} s: spinners took {taken} %, CPUs busy "
                 f"{r['cpu_busy_share']:.1f} %, steal {r['cpu_steal_share']:.2f} %")
+
+
+class Background:
+    """
+    ``n`` busy-looping Python processes while the block runs.
+
+    Normal priority, or with ``idle`` SCHED_IDLE: they then get a CPU only when no other
+    thread wants it (set before the block starts).
+    """
+
+    def __init__(self, n, idle=False):
+        self.n, self.idle, self.procs = n, idle, []
+
+    def __enter__(self):
+        for _ in range(self.n):
+            proc = subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+            self.procs.append(proc)
+            if self.idle:
+                os.sched_setscheduler(proc.pid, os.SCHED_IDLE, os.sched_param(0))
+        return self
+
+    def __exit__(self, *exc):
+        for proc in self.procs:
+            proc.kill()
+            proc.wait()
+        self.procs = []
 
 
 def _set_policy(priority):

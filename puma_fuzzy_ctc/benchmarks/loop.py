@@ -16,6 +16,9 @@ cannot be read without):
 * a lockstep run (one step per round trip);
 * optionally (``--load N``) the same realtime runs and the pair again with N busy-looping
   processes beside them (reported, not gated);
+* optionally (``--burst-load S [S ...]``) the FIFO pair, the default run and the pair
+  again under a burst load taking S % of every CPU above our priorities
+  (`puma_fuzzy_ctc.benchmarks.burst`; issue 25's degradation bound is reported);
 * optionally (``--idle-spin N``) the default run and the FIFO pair again with N busy loops
   under SCHED_IDLE, which run only when nothing else wants a CPU: they keep the (virtual)
   CPUs from halting, so a wake-up does not wait for an idle CPU to come back (what
@@ -42,11 +45,12 @@ import argparse
 import math
 import os
 import platform
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
+from puma_fuzzy_ctc.benchmarks.load import Background, cpu_times, steal_share
+from puma_fuzzy_ctc.benchmarks.loop_report import markdown
 from puma_fuzzy_ctc.wire import CONTROLLER_STATUS, PLANT_STATUS
 
 __all__ = ['run', 'machine', 'main', 'markdown', 'target_met', 'bracket', 'TARGETS',
@@ -81,29 +85,8 @@ def machine():
             'python': platform.python_version(), 'loadavg_1min_at_start': _load()}
 
 
-def cpu_times():
-    """Return (steal, total) CPU time of all CPUs since boot, in clock ticks, or None."""
-    try:
-        with open('/proc/stat') as f:
-            fields = f.readline().split()
-    except OSError:
-        return None
-    if fields[:1] != ['cpu'] or len(fields) < 9:
-        return None
-    # user nice system idle iowait irq softirq steal (guest time is inside user and nice)
-    ticks = [int(x) for x in fields[1:9]]
-    return ticks[7], sum(ticks)
-
-
-def steal_share(before, after):
-    """Percent of the CPU time between two `cpu_times` the hypervisor gave to others."""
-    if before is None or after is None or after[1] <= before[1]:
-        return float('nan')
-    return 100.0 * (after[0] - before[0]) / (after[1] - before[1])
-
-
 class _Steal:
-    """The steal share while the block runs (``.share``, %)."""
+    """The steal share while the block runs (``.share``, %; `load.steal_share`)."""
 
     def __enter__(self):
         self.share, self._t0 = float('nan'), cpu_times()
@@ -118,32 +101,6 @@ def _load():
         return round(os.getloadavg()[0], 2)
     except OSError:
         return None
-
-
-class _Background:
-    """
-    ``n`` busy-looping Python processes while the block runs.
-
-    Normal priority, or with ``idle`` SCHED_IDLE: they then get a CPU only when no other
-    thread wants it (set before the block starts).
-    """
-
-    def __init__(self, n, idle=False):
-        self.n, self.idle, self.procs = n, idle, []
-
-    def __enter__(self):
-        for _ in range(self.n):
-            proc = subprocess.Popen([sys.executable, '-c', 'while True: pass'])
-            self.procs.append(proc)
-            if self.idle:
-                os.sched_setscheduler(proc.pid, os.SCHED_IDLE, os.sched_param(0))
-        return self
-
-    def __exit__(self, *exc):
-        for proc in self.procs:
-            proc.kill()
-            proc.wait()
-        self.procs = []
 
 
 def _f(values, key):
@@ -319,18 +276,24 @@ def run(args):
         runs['lockstep'] = _lockstep(tmp, lock_s, None)
         runs['pair_callback_after'] = _pair(pair_s, pair_dom, 0, 'callback')
         if load_n:
-            with _Background(load_n):
+            with Background(load_n):
                 runs['pair_loaded'] = _pair(pair_s, pair_dom)
                 runs['realtime_default_loaded'] = _realtime(
                     tmp, duration, None, priority, 'default_loaded', echo)
                 runs['realtime_no_priority_loaded'] = _realtime(
                     tmp, duration, None, 0, 'normal_loaded', echo)
         if spin_n:
-            with _Background(spin_n, idle=True):
+            with Background(spin_n, idle=True):
                 if priority > 0:
                     runs['pair_fifo_idle_spin'] = _pair(pair_s, pair_dom, priority)
                 runs['realtime_default_idle_spin'] = _realtime(
                     tmp, duration, None, priority, 'default_idle_spin', echo)
+        shares = list(getattr(args, 'burst_load', None) or [])
+        if shares:
+            from puma_fuzzy_ctc.benchmarks.burst import burst_runs
+            runs.update(burst_runs(
+                shares, lambda: _pair(pair_s, pair_dom, priority),
+                lambda tag: _realtime(tmp, duration, None, priority, tag, echo)))
     pair = bracket(runs['pair'], runs['pair_after'])
     callback = bracket(runs['pair_callback'], runs['pair_callback_after'])
     fifo = (bracket(runs['pair_fifo'], runs['pair_fifo_after']) if 'pair_fifo' in runs
@@ -344,6 +307,10 @@ def run(args):
                                    runs['lockstep'], callback)
     figures = dict(runs['realtime_default'])
     figures.update(ratios['quiet'])
+    degradation = {}
+    if shares:
+        from puma_fuzzy_ctc.benchmarks.burst import degradation as _degradation
+        degradation = _degradation(runs, shares)
     targets = {}
     for key, (target, unit, sense) in TARGETS.items():
         value = figures[key]
@@ -355,71 +322,17 @@ def run(args):
         value = ratios['quiet'][key]
         targets[key] = {'value': value, 'target': target, 'unit': 'x', 'sense': 'max',
                         'met': target_met(value, target, 'max')}
+    for tag, d in degradation.items():
+        targets[f'missed_share_{tag}'] = {'value': d['missed_run'], 'target': d['bound'],
+                                          'unit': 'points', 'sense': 'max', 'met': d['met']}
     return {'machine': info, 'figures': figures, 'targets': targets, 'ratios': ratios,
-            'runs': runs,
+            'runs': runs, 'degradation': degradation,
             'settings': {'realtime_duration_s': duration, 'pair_duration_s': pair_s,
                          'lockstep_duration_s': lock_s, 'background_load_processes': load_n,
-                         'idle_spin_processes': spin_n,
+                         'idle_spin_processes': spin_n, 'burst_load_shares': shares,
                          'thread_priority_default_run': priority, 'mode': 'lyapunov',
                          'scenario_realtime': 'ramp', 'scenario_lockstep': 'step',
                          'recorder': True, 'echo': echo, 'loadavg_1min_at_end': _load()}}
-
-
-def _cell(value):
-    return f'{value:.4g}' if isinstance(value, float) else str(value)
-
-
-def markdown(res):
-    """Return the benchmark's figures as Markdown (for docs/benchmarks.md)."""
-    m = res['machine']
-    lines = [f"Machine: {m['nproc']} CPUs, {m['cpu']}, Python {m['python']}, load average "
-             f"{m['loadavg_1min_at_start']} at start, "
-             f"{res['settings']['loadavg_1min_at_end']} at end.", '']
-    graph = sorted((k for k in res['runs'] if k.startswith('realtime')),
-                   key=lambda k: k != 'realtime_default')   # the gated run first
-    lines += ['| figure | ' + ' | '.join(graph) + ' | unit |',
-              '|---' * (len(graph) + 2) + '|']
-    keys = list(res['runs']['realtime_default'])
-    for key in keys:
-        cells = ' | '.join(_cell(res['runs'][g].get(key, '')) for g in graph)
-        lines.append(f'| {key} | {cells} | {_unit(key)} |')
-    for name in ('pair', 'pair_after', 'pair_fifo', 'pair_fifo_after', 'pair_callback',
-                 'pair_callback_after', 'pair_loaded', 'pair_fifo_idle_spin', 'lockstep'):
-        if name in res['runs']:
-            items = res['runs'][name].items()
-            lines += ['', f'{name}: ' + ', '.join(f'{k} {_cell(v)}' for k, v in items)]
-    lines += ['', '| ratio | ' + ' | '.join(res['ratios']) + ' | target |',
-              '|---' * (len(res['ratios']) + 2) + '|']
-    for key, target in RATIO_TARGETS.items():
-        cells = ' | '.join(_cell(r[key]) for r in res['ratios'].values())
-        lines.append(f'| {key} | {cells} | <= {target} |')
-    lines += ['', '| target | value | bound | met |', '|---|---|---|---|']
-    for key, t in res['targets'].items():
-        rel = '>=' if t['sense'] == 'min' else '<='
-        lines.append(f"| {key} | {_cell(t['value'])} {t['unit']} | {rel} {t['target']} | "
-                     f"{'yes' if t['met'] else 'no'} |")
-    lines += ['', f"Settings: {res['settings']}"]
-    return '\n'.join(lines) + '\n'
-
-
-_UNITS = {'fresh_share': '%', 'fresh_by_deadline_share': '%', 'bag_fresh_share': '%',
-          'bag_fresh_share_strict': '%',
-          'wall_s': 's', 'sim_s': 's', 'loadavg_1min': '',
-          'cpu_steal_share': '% of CPU time'}
-
-
-def _unit(key):
-    if key in _UNITS:
-        return _UNITS[key]
-    if key.startswith('cpu_per_sim_s'):
-        return 'CPU s / sim s'
-    if key.startswith('cpu_'):
-        return '% of one core'
-    if key.startswith('controller_compute'):
-        return 'us'
-    if key.endswith(('_p50', '_p99', '_max')):
-        return 'ms'
-    return ''
 
 
 def main(argv=None):
@@ -436,6 +349,10 @@ def main(argv=None):
     parser.add_argument('--idle-spin', type=int, default=0,
                         help='also run the default run and the FIFO pair with this many '
                              'SCHED_IDLE busy loops (default 0)')
+    parser.add_argument('--burst-load', type=float, nargs='*', default=[], metavar='SHARE',
+                        help='also run the FIFO pair and the default run under a burst load '
+                             'taking SHARE %% of every CPU (puma-fuzzy-ctc load), each share '
+                             'given')
     parser.add_argument('--priority', type=int, default=50,
                         help="thread_priority of the default run (default 50, the nodes')")
     parser.add_argument('--echo', action='store_true',
@@ -447,6 +364,9 @@ def main(argv=None):
     for flag, value in (('--load', args.load), ('--idle-spin', args.idle_spin)):
         if not 0 <= value <= 64:
             parser.error(f'{flag} must be within 0..64 processes; got {value}')
+    for share in args.burst_load:
+        if not 0 <= share <= 95:
+            parser.error(f'--burst-load must be within 0..95 %; got {share:g}')
     if not 0 <= args.priority <= 99:
         parser.error(f'--priority must be within 0..99 (SCHED_FIFO); got {args.priority}')
     from puma_fuzzy_ctc.cli.bench import check_output_file

@@ -41,7 +41,7 @@ def test_target_met(value, target, sense, met):
 
 @pytest.mark.parametrize('idle, policy', [(False, os.SCHED_OTHER), (True, os.SCHED_IDLE)])
 def test_background_loops_run_under_the_policy_asked_and_stop(idle, policy):
-    with loop._Background(2, idle=idle) as bg:
+    with loop.Background(2, idle=idle) as bg:
         pids = [p.pid for p in bg.procs]
         assert len(pids) == 2
         assert [os.sched_getscheduler(pid) for pid in pids] == [policy, policy]
@@ -62,11 +62,12 @@ def test_steal_share_is_the_stolen_part_of_the_cpu_time_between_two_readings():
 def test_cpu_times_reads_proc_stat():
     with open('/proc/stat') as f:
         first = f.readline().split()
-    steal, total = loop.cpu_times()
+    steal, idle, total = loop.cpu_times()
     assert steal >= int(first[8]) and total >= sum(int(x) for x in first[1:9])
+    assert idle >= int(first[4]) + int(first[5])
     time.sleep(0.05)
     later = loop.cpu_times()
-    assert later[1] >= total and later[0] >= steal
+    assert later[-1] >= total and later[0] >= steal
     assert 0.0 <= loop.steal_share((steal, total - 1), later) <= 100.0
 
 
