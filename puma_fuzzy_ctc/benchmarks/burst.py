@@ -47,6 +47,7 @@ def burst_runs(shares, pair, realtime, seed=0):
     dict
         ``{'pair_fifo_<tag>', 'realtime_default_<tag>', 'pair_fifo_<tag>_after'}`` for each
         share, each with the load's report under ``burst_load``.
+
     """
     from puma_fuzzy_ctc.benchmarks.load import BurstLoad
     runs = {}
