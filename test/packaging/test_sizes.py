@@ -27,7 +27,7 @@ KNOWN_LONG_FUNCTIONS = {
     'benchmarks/core.py': 'run', 'benchmarks/loop.py': 'run', 'cli/tune.py': '_run',
     'nodes/recorder.py': 'RecorderNode._subscribe',
 }
-KNOWN_LONG_MODULES = {'bags/cdr.py', 'benchmarks/loop.py', 'nodes/plant.py',
+KNOWN_LONG_MODULES = {'bags/cdr.py', 'nodes/plant.py',
                       'nodes/recorder.py', 'simulation/drive.py'}
 
 
