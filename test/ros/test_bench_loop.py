@@ -62,3 +62,16 @@ def test_bench_loop_reports_the_issue_figures():
         assert 0.0 <= res['runs'][name]['cpu_steal_share'] <= 100.0, name  # from /proc/stat
     assert set(res['targets']) == set(loop.TARGETS) | set(loop.RATIO_TARGETS)
     assert 'Machine:' in loop.markdown(res)
+
+
+def test_bench_safety_measures_each_reaction_after_its_deadline_never_before():
+    """``bench safety``: every cycle's reaction came, and none before its timeout."""
+    from puma_fuzzy_ctc.benchmarks import safety
+    res = safety.run(SimpleNamespace(repeat=1))
+    fig, samples = res['figures'], res['samples_ms']
+    assert fig['brake_cycles'] == res['settings']['cycles'] == 3
+    # latency = the command's age at the hold, in the plant's clock, less the timeout
+    assert all(math.isfinite(x) and x >= 0.0 for x in samples['brake']), samples
+    assert fig['brake_latency_median_ms'] <= fig['brake_latency_max_ms']
+    assert all(x >= 0.0 for x in samples['stale_hold']), samples
+    assert 0.0 <= fig['cpu_steal_share'] <= 100.0

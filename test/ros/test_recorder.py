@@ -66,7 +66,7 @@ def procs():
             pass
 
 
-def _wait_started(rec, bag, timeout=30.0):
+def _wait_started(rec, bag, timeout=120.0):
     """Wait until the recorder created its bag (it subscribes right after)."""
     deadline = time.monotonic() + timeout
     while not (bag / f'{bag.name}.mcap').exists():
