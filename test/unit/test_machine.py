@@ -64,3 +64,16 @@ def test_source_commit_is_gits_head():
     assert source['commit'] == git.stdout.strip()
     assert isinstance(source['modified'], list)
     assert all(p.startswith(('puma_fuzzy_ctc/', 'config/')) for p in source['modified'])
+
+
+def test_the_loop_report_reads_the_details_it_is_given():
+    """bench loop's Markdown header takes cores, CPU, Python and the load from them."""
+    from puma_fuzzy_ctc.benchmarks.loop_report import markdown
+    info = machine.machine_details()
+    info['load_average'] = [1.25, 1.0, 0.5]
+    res = {'machine': info, 'settings': {'loadavg_1min_at_end': 2.5},
+           'runs': {'realtime_default': {'fresh_share': 99.9}}, 'ratios': {},
+           'targets': {}}
+    first = markdown(res).splitlines()[0]
+    assert first == (f"Machine: {os.cpu_count()} CPUs, {machine.cpu_model()}, Python "
+                     f"{info['python']}, load average 1.25 at start, 2.5 at end.")
