@@ -67,7 +67,7 @@ def test_source_commit_is_gits_head():
 
 
 def test_the_loop_report_reads_the_details_it_is_given():
-    """bench loop's Markdown header takes cores, CPU, Python and the load from them."""
+    """The Markdown header of bench loop takes cores, CPU, Python and the load from them."""
     from puma_fuzzy_ctc.benchmarks.loop_report import markdown
     info = machine.machine_details()
     info['load_average'] = [1.25, 1.0, 0.5]
