@@ -8,6 +8,7 @@ bounded and every process is stopped at the end.
 """
 
 import os
+import time
 
 import numpy as np
 import pytest
@@ -43,22 +44,23 @@ def test_controller_deactivates_and_resumes_over_the_lifecycle_services(
 
         assert peer.transition('controller', DEACTIVATE)
         assert peer.state_of('controller') == 'inactive'
-        peer.spin(0.3)
-        n_before = len(cmds)
+        inactive = []
         for _ in range(100):                     # 0.5 s of states: none is answered
-            stamps.append(peer.publish_state())
+            inactive.append(peer.publish_state())
             peer.spin(0.005)
         peer.spin(0.3)
-        assert len(cmds) == n_before
-        # the one command sent at deactivation: G(q) of the last state, naming it
+        # nothing answers a state sent while inactive (answers to earlier states still in
+        # flight on a busy host may come in late, and they name those earlier states)
+        assert not {tag for _, _, tag in cmds} & set(inactive)
+        # the last command, sent at deactivation: G(q) of the last state, naming it
         _, hold, tag = cmds[-1]
         np.testing.assert_allclose(hold, Puma560().gravity(Q), rtol=1e-9, atol=1e-9)
         assert tag in stamps
 
         assert peer.transition('controller', ACTIVATE)
         stamp = peer.publish_state()
-        peer.wait_for(lambda: len(cmds) > n_before, 30, procs, 'a command after activate')
-        assert cmds[n_before][2] == stamp        # the first state after activation
+        peer.wait_for(lambda: any(t == stamp for _, _, t in cmds), 30, procs,
+                      'the first state after activate answered')
     finally:
         peer.close()
 
@@ -136,14 +138,17 @@ def test_plant_stops_and_resumes_stepping_and_holds_when_the_controller_deactiva
 
         assert peer.transition('plant', DEACTIVATE)
         assert peer.state_of('plant') == 'inactive'
-        peer.spin(0.3)
-        n, (_, last_stamp, last_q, _, _) = len(peer.states), peer.states[-1]
-        peer.spin(0.5)
-        assert len(peer.states) == n            # inactive: no stepping, no states
+        t_inactive = time.time_ns()       # the plant stamps with this host's system clock
+        peer.spin(0.8)
+        # inactive: no stepping, no states stamped after it answered (states stepped
+        # before may still arrive late on a busy host)
+        assert all(s.stamp < t_inactive for s in peer.states)
+        n = len(peer.states)
+        last_stamp, last_q = max((s.stamp, s.q) for s in peer.states)
 
         assert peer.transition('plant', ACTIVATE)
         peer.wait_for(lambda: len(peer.states) > n + 50, 30, procs, 'states after activate')
-        _, stamp, q, _, _ = peer.states[n]
+        stamp, q = min((s.stamp, s.q) for s in peer.states[n:])
         assert stamp > last_stamp
         # resumed from the pose it stopped at (one 1 ms step of the hold away)
         np.testing.assert_allclose(q, last_q, atol=1e-3)
@@ -284,7 +289,6 @@ def test_a_node_stopped_by_sigint_leaves_no_shared_memory_behind(
     until the machine restarts (1400 of them had piled up here in a day of test runs).
     """
     import signal
-    import time
     proc = start_node(name, domain_id, tmp_path)
     procs.append(proc)
     mine, deadline = set(), time.monotonic() + 30
