@@ -220,7 +220,9 @@ def _run(args):
             'custom': {RECORDER_STATS_KEY: json.dumps({
                 'topics': {}, CONTROLLER_PARAMETERS: params,
                 'replay_of': str(Path(args.bag).resolve())})},
-            'connect_timeout': 60.0, 'answer_timeout': 1.0}
+            # offline, so a long wait costs nothing when answers come at once; 1 s left a
+            # state unanswered on a busy host (load average 11, 20 % burst load)
+            'connect_timeout': 60.0, 'answer_timeout': 5.0}
     print(f'replaying {run.stamp.size} states of {run.topics["state"]} through a controller '
           f'({params["mode"]}); bag {bag_out}', flush=True)
     result, domain = _run_processes(out, spec, params, args, run.stamp.size)
