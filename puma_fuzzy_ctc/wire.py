@@ -19,6 +19,7 @@ as ``diagnostic_updater`` and rclpy's time source have them.
 __all__ = ['DEFAULT_JOINTS', 'DEFAULT_EFFORT_CONTROLLER', 'UR_EFFORT_CONTROLLER',
            'STATE_TOPIC', 'COMMAND_TOPIC', 'TRAJECTORY_TOPIC', 'DIAGNOSTICS_TOPIC',
            'ROBOT_DESCRIPTION_TOPIC', 'ROBOT_DESCRIPTION_TYPE', 'CONTROLLER_STATE_PREFIX',
+           'TF_TOPIC', 'TF_STATIC_TOPIC', 'TF_TYPE',
            'CONTROLLER_STATE_PARTS', 'CONTROLLER_STATE_TOPICS',
            'CLOCK_TOPIC', 'ROSOUT_TOPIC', 'PARAMETER_EVENTS_TOPIC', 'STATE_TYPE',
            'COMMAND_TYPE', 'TRAJECTORY_TYPE', 'DIAGNOSTICS_TYPE', 'TOPIC_TYPES',
@@ -64,6 +65,12 @@ COMMAND_TYPE = 'std_msgs/msg/Float64MultiArray'
 TRAJECTORY_TYPE = 'trajectory_msgs/msg/JointTrajectory'
 DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 ROBOT_DESCRIPTION_TYPE = 'std_msgs/msg/String'
+#: The links' transforms, as robot_state_publisher publishes them (absolute names, as tf2_ros
+#: has them): moving joints on /tf, fixed ones once on /tf_static (transient local). The
+#: recorder writes them into the bag from the states; the live view publishes them.
+TF_TOPIC = '/tf'
+TF_STATIC_TOPIC = '/tf_static'
+TF_TYPE = 'tf2_msgs/msg/TFMessage'
 
 #: Topics of a run with their message types (the recorder's default ``topics``).
 TOPIC_TYPES = {

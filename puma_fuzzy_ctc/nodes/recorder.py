@@ -9,6 +9,13 @@ bounds what a SIGKILL loses. Losses (publisher sequence gaps, message-lost event
 logged at close and stored as JSON in the bag's ``custom_data``
 (key `puma_fuzzy_ctc.wire.RECORDER_STATS_KEY`). See docs/bags.md.
 
+The bag shows the arm in Foxglove: from every `puma_fuzzy_ctc.bags.tf.TF_EVERY`-th recorded
+state the recorder's writer computes each moving link's transform (the URDF of the recorded
+``robot_description``, else the package's) and writes ``/tf`` (``tf2_msgs/msg/TFMessage``,
+stamped with the state's stamp, log time the state's), and ``/tf_static`` once for the fixed
+joints, as robot_state_publisher would publish them. This runs in the recorder's process at
+its flush (`puma_fuzzy_ctc.bags.tf.TfWriter`), never in the plant or the controller.
+
 The controller's parameters (mode, gains, rules, joints, joint mapping: every parameter it
 has) are stored with the run: once the controller's standard parameter services answer, the
 recorder lists and gets them (``rcl_interfaces`` ListParameters and GetParameters, called
@@ -46,14 +53,17 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from puma_fuzzy_ctc.bags import DEFAULT_TOPICS, BagError, TopicLoss, check_output_path, qos_to_bag
-from puma_fuzzy_ctc.bags.cdr import parameter_value
 from puma_fuzzy_ctc.bags.runs import CONTROLLER_PARAMETERS
+from puma_fuzzy_ctc.bags.tf import TfWriter
+from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.graph.schema import EXECUTORS
 from puma_fuzzy_ctc.nodes.convert import diagnostic_array
+from puma_fuzzy_ctc.nodes.parameter_fetch import ParameterFetch as _ParameterFetch
 from puma_fuzzy_ctc.nodes.parameters import _short
 from puma_fuzzy_ctc.nodes.spin import make_executor
 
-from puma_fuzzy_ctc.wire import (DIAGNOSTICS_TOPIC, RECORDER_STATS_KEY, TOPIC_TYPES,
+from puma_fuzzy_ctc.wire import (DIAGNOSTICS_TOPIC, RECORDER_STATS_KEY,
+                                 ROBOT_DESCRIPTION_TOPIC, STATE_TOPIC, TOPIC_TYPES,
                                  TRANSIENT_LOCAL_TOPICS)
 
 __all__ = ['RecorderNode', 'main']
@@ -61,76 +71,12 @@ __all__ = ['RecorderNode', 'main']
 _CLOCK = struct.Struct('<iI')   # rosgraph_msgs/Clock after the CDR header
 _DRAIN = 100   # messages taken per callback at most, so other topics get their turn
 _DRAIN_LIMIT_S = 3.0   # after a stop signal, queued messages are taken for at most this long
+_TF_BATCH = 100   # states kept for /tf at most before they are written (flush_period 0)
 
 
-class _ParameterFetch:
-    """
-    Lists and gets a node's parameters through its standard services, asynchronously.
-
-    A call not answered within ``timeout`` s is dropped and made again at the next `poll`:
-    a service can look ready to the client before its server has matched the client's
-    reply reader, and the first request is then never answered (seen once in about 40
-    runs: the launcher waited 60 s for the controller's parameters and gave up).
-    """
-
-    def __init__(self, node, target, timeout=2.0, clock=time.monotonic):
-        from rcl_interfaces.srv import GetParameters, ListParameters
-        self._node, self.target = node, target
-        self._list = node.create_client(ListParameters, f'{target}/list_parameters')
-        self._get = node.create_client(GetParameters, f'{target}/get_parameters')
-        self._timeout, self._clock = timeout, clock
-        self._pending = None   # (client, future, start time) of the call under way
-        self.values = None
-        self.retries = 0
-
-    def poll(self):
-        """Start the next call if the services are up and none is under way."""
-        if self.values is not None:
-            return
-        if self._pending is not None:
-            client, future, start = self._pending
-            if self._clock() - start < self._timeout:
-                return
-            client.remove_pending_request(future)
-            self._pending = None
-            self.retries += 1
-            self._node.get_logger().info(
-                f'no answer from {client.srv_name} in {self._timeout:g} s; asking again')
-        if not self._list.service_is_ready():
-            return
-        req = self._list.srv_type.Request()
-        req.depth = 0
-        self._call(self._list, req, self._listed)
-
-    def _call(self, client, req, done):
-        future = client.call_async(req)
-        self._pending = (client, future, self._clock())
-        future.add_done_callback(done)
-
-    def _listed(self, future):
-        if self._pending is None or self._pending[1] is not future:
-            return  # a call given up on
-        self._pending = None
-        result = future.result()
-        if result is None or not self._get.service_is_ready():
-            return
-        names = list(result.result.names)
-        req = self._get.srv_type.Request()
-        req.names = names
-        self._call(self._get, req, lambda f: self._got(names, f))
-
-    def _got(self, names, future):
-        if self._pending is None or self._pending[1] is not future:
-            return
-        self._pending = None
-        result = future.result()
-        if result is None:
-            return
-        values = {n: parameter_value(v) for n, v in zip(names, result.values)}
-        self.values = {n: v for n, v in values.items() if v is not None}
-        self._node.get_logger().info(f'stored the {len(self.values)} parameters of '
-                                     f'{self.target}')
-        self._node.publish_status()
+def _package_urdf():
+    from puma_fuzzy_ctc.model.urdf import urdf_file
+    return urdf_file().read_text()
 
 
 def _msg_class(msgtype):
@@ -173,6 +119,10 @@ class RecorderNode(Node):
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
         self._writer = Writer(self.output, version=9, storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
+        self._tf = TfWriter(self._writer, self._typestore, _package_urdf)
+        self._tf_topics = {self.resolve_topic_name(STATE_TOPIC): self._tf_state,
+                           self.resolve_topic_name(ROBOT_DESCRIPTION_TOPIC):
+                               lambda _t, raw: self._tf.description(raw)}
         self._sim = self.get_parameter('use_sim_time').value
         self._sim_now = [None]
         self._subs = {}    # topic -> (subscription, reliability, durability)
@@ -224,6 +174,12 @@ class RecorderNode(Node):
             self._conns[topic].ext.offered_qos_profiles[:] = [qos_to_bag(qos)]
         stats = self._stats.setdefault(topic, TopicLoss(topic))
         conn, writer_write = self._conns[topic], self._writer.write
+        if topic in self._tf_topics:
+            also, plain_write = self._tf_topics[topic], writer_write
+
+            def writer_write(conn, log_time, raw):
+                plain_write(conn, log_time, raw)
+                also(log_time, raw)
         sim_now, is_clock = self._sim_now, topic == '/clock'
 
         if not self._sim:
@@ -326,7 +282,20 @@ class RecorderNode(Node):
                 depth=self.depth, history=HistoryPolicy.KEEP_LAST, reliability=rel,
                 durability=dur))
 
+    def _tf_state(self, log_time, raw):
+        self._tf.state(log_time, raw)
+        if self._tf.pending >= _TF_BATCH:
+            self._tf_flush()
+
+    def _tf_flush(self):
+        try:
+            self._tf.flush()
+        except UserError as exc:   # a URDF /tf cannot come from: record on without /tf
+            self.get_logger().warning(f'no /tf in the bag: {exc}')
+            self._tf.disable(str(exc))
+
     def _flush(self):
+        self._tf_flush()
         storage = self._writer.storage
         # rosbags writes a chunk only every 1 MiB; close it early to bound a SIGKILL's loss.
         if storage is not None and storage.chunk.bio.tell():
@@ -341,7 +310,10 @@ class RecorderNode(Node):
         report = {t: s.summary() for t, s in self._stats.items()}
         lost = {t: r['lost'] for t, r in report.items() if r['lost']}
         qos_lost = {t: r['qos_lost_events'] for t, r in report.items() if r['qos_lost_events']}
-        record = {'topics': report, 'stop_signal': self._stop}
+        self._tf_flush()
+        record = {'topics': report, 'stop_signal': self._stop, 'tf_messages': self._tf.written}
+        if self._tf.problem:
+            self.get_logger().warning(f'/tf: {self._tf.problem}')
         if self._params is not None and self._params.values is not None:
             record[CONTROLLER_PARAMETERS] = self._params.values
         self._writer.set_custom_data(RECORDER_STATS_KEY, json.dumps(record, sort_keys=True))
