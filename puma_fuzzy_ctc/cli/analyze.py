@@ -178,14 +178,16 @@ def _run(args):
 
 def _plots(args, analyses, pairs):
     from puma_fuzzy_ctc.evaluation.analysis import as_plot_run
-    from puma_fuzzy_ctc.evaluation.plots import (plot_errors, plot_timing_histogram,
+    from puma_fuzzy_ctc.evaluation.plots import (plot_errors, plot_run, plot_timing_histogram,
                                                  plot_torques, plot_tracking)
     first = Path(args.bags[0])
     out = Path(args.out) if args.out else (first if first.is_dir() else first.parent)
     out.mkdir(parents=True, exist_ok=True)
     runs = {a.label: as_plot_run(a) for a in analyses}
     stem = 'analysis' if len(args.bags) > 1 else 'analysis_' + Path(first).stem
-    written = []
+    limits = analyses[0].settings.get('torque_limits')
+    written = [plot_run(out / f'{stem}_run.png', runs, 'position vs reference, error, torque',
+                        limits)]
     if any(a.metrics for a in analyses):
         written += [plot_tracking(out / f'{stem}_tracking.png', runs, 'tracking'),
                     plot_errors(out / f'{stem}_errors.png', runs, 'error per link')]

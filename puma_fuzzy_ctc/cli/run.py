@@ -198,5 +198,8 @@ def _run(args):
 def _plot(path, run, q_ref, title):
     from types import SimpleNamespace
 
-    from puma_fuzzy_ctc.evaluation.plots import plot_tracking
-    plot_tracking(path, {'run': SimpleNamespace(t=run.t, q=run.q, q_ref=q_ref)}, title)
+    from puma_fuzzy_ctc.evaluation.plots import plot_run
+    from puma_fuzzy_ctc.model.limits import TORQUE_LIMITS
+    # the states' effort is the torque the drive applied (after its clamp at the limits)
+    plot_run(path, {'run': SimpleNamespace(t=run.t, q=run.q, q_ref=q_ref, tau=run.effort)},
+             title, TORQUE_LIMITS)

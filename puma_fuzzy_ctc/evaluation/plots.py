@@ -5,7 +5,7 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-__all__ = ['plot_tracking', 'plot_errors', 'plot_torques', 'plot_timing_histogram']
+__all__ = ['plot_run', 'run_figure', 'plot_tracking', 'plot_errors', 'plot_torques', 'plot_timing_histogram']
 
 _COLOURS = {'pd': 'tab:blue', 'flc': 'tab:orange', 'lyapunov': 'tab:green'}
 _LABELS = {'pd': 'PD-CTC', 'flc': 'FLCTC', 'lyapunov': 'Lyapunov FLCTC'}
@@ -65,6 +65,60 @@ def plot_torques(path, runs, title, limits=None):
             for sign in (-1, 1):
                 ax.axhline(sign * limits[j], color='r', lw=0.6, ls=':')
     return _per_joint(path, title, draw, 'torque {} [N m]')
+
+
+def _run_column(axes, runs, first, column, limits):
+    """Fill one column (position, error or torque) of `plot_run`'s grid."""
+    for j, ax in enumerate(axes):
+        if column == 0:
+            ax.plot(first.t, first.q_ref[:, j], 'k--', lw=1.2, label='reference')
+        for name, run in runs.items():
+            y = (run.q[:, j], run.q_ref[:, j] - run.q[:, j], run.tau[:, j])[column]
+            ax.plot(run.t, y, color=_COLOURS.get(name), lw=1.0, label=_label(name))
+        if column == 1:
+            ax.axhline(0.0, color='k', lw=0.6)
+        if column == 2 and limits is not None:
+            for sign in (-1, 1):
+                ax.axhline(sign * limits[j], color='r', lw=0.8, ls=':',
+                           label='torque limit' if sign > 0 else None)
+        ax.set_ylabel(('theta {} [rad]', 'error {} [rad]', 'torque {} [N m]')[column]
+                      .format(j + 1))
+        ax.grid(alpha=0.3)
+
+
+def run_figure(runs, title, limits=None):
+    """
+    Return the figure of `plot_run` (the caller saves and closes it).
+
+    Axes ``fig.axes`` are row-major: joint j's position, error and torque axes are
+    ``3 j``, ``3 j + 1`` and ``3 j + 2``.
+    """
+    first = next(iter(runs.values()))
+    fig, axes = plt.subplots(3, 3, figsize=(14, 8.5), sharex=True)
+    for column, heading in enumerate(('position vs reference', 'error q_ref - q',
+                                      'applied torque and limit')):
+        _run_column(axes[:, column], runs, first, column, limits)
+        axes[0, column].set_title(heading, fontsize=10)
+        axes[0, column].legend(loc='best', fontsize=7)
+        axes[-1, column].set_xlabel('time [s]')
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def plot_run(path, runs, title, limits=None):
+    """
+    Write one figure of a run: per joint (rows) position and reference, error, torque.
+
+    ``runs`` maps a label to an object with ``t`` (T,), ``q``, ``q_ref`` and ``tau`` (T, 3)
+    (``q_ref`` NaN where there is no reference: those curves are left out); ``limits`` are
+    the torque limits (N m, per joint), drawn as dotted red lines at +-limit. Returns
+    ``path``.
+    """
+    fig = run_figure(runs, title, limits)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
 
 
 def plot_timing_histogram(path, series, title):

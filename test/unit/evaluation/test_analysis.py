@@ -143,7 +143,7 @@ def test_cli_side_by_side_with_exports_and_plots(step_bag, tmp_path):
     assert [d['label'] for d in data][:2] == ['step_flc.mcap', 'step_flc.mcap (resimulated pd)']
     rows = (tmp_path / 'a.csv').read_text().splitlines()
     assert len(rows) == 1 + 4 * 3
-    for name in ('tracking', 'errors', 'torques', 'timing'):
+    for name in ('run', 'tracking', 'errors', 'torques', 'timing'):
         png = tmp_path / 'plots' / f'analysis_{name}.png'
         assert png.read_bytes()[:4] == b'\x89PNG'
 
