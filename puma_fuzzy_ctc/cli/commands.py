@@ -7,4 +7,5 @@ callable, so ``--help`` stays fast.
 """
 
 #: Subcommand module names, in the order ``--help`` lists them.
-COMMANDS = ('run', 'compare', 'rules', 'tune', 'study', 'analyze', 'replay', 'bench')
+COMMANDS = ('run', 'compare', 'rules', 'tune', 'study', 'analyze', 'replay', 'export',
+            'bench')
