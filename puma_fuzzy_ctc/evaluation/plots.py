@@ -5,7 +5,8 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-__all__ = ['plot_run', 'run_figure', 'plot_tracking', 'plot_errors', 'plot_torques', 'plot_timing_histogram']
+__all__ = ['plot_run', 'run_figure', 'plot_tracking', 'plot_errors', 'plot_torques',
+           'plot_timing_histogram']
 
 _COLOURS = {'pd': 'tab:blue', 'flc': 'tab:orange', 'lyapunov': 'tab:green'}
 _LABELS = {'pd': 'PD-CTC', 'flc': 'FLCTC', 'lyapunov': 'Lyapunov FLCTC'}
