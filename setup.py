@@ -15,6 +15,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
         ('share/' + PACKAGE + '/config/rules', glob('config/rules/*.yaml')),
+        ('share/' + PACKAGE + '/config/foxglove', glob('config/foxglove/*.json')),
         ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
         ('share/' + PACKAGE + '/urdf', glob('urdf/*.urdf')),
     ],
@@ -33,6 +34,7 @@ setup(
             'controller = puma_fuzzy_ctc.nodes.controller:main',
             'reference = puma_fuzzy_ctc.nodes.reference:main',
             'recorder = puma_fuzzy_ctc.nodes.recorder:main',
+            'foxglove_view = puma_fuzzy_ctc.nodes.foxglove_view:main',
         ],
     },
 )
