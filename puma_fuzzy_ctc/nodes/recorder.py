@@ -156,6 +156,29 @@ class RecorderNode(Node):
                           durability=DurabilityPolicy.TRANSIENT_LOCAL if tl
                           else DurabilityPolicy.VOLATILE)
 
+    def _write_for(self, topic):
+        """Return ``write(conn, receive_time_ns, raw)`` of ``topic``'s messages."""
+        writer_write = self._writer.write
+        if topic in self._tf_topics:   # the states (and the URDF) feed /tf too
+            also, plain_write = self._tf_topics[topic], writer_write
+
+            def writer_write(conn, log_time, raw):
+                plain_write(conn, log_time, raw)
+                also(log_time, raw)
+        if not self._sim:
+            return writer_write
+        sim_now, is_clock, clock = self._sim_now, topic == '/clock', self.get_clock()
+
+        # Simulated receive time: the last /clock this recorder took (the node's
+        # TimeSource lags behind the drained bursts), the node clock before that.
+        def write(conn, _wall, raw):
+            if is_clock:
+                sec, nsec = _CLOCK.unpack_from(raw, 4)
+                sim_now[0] = sec * 1_000_000_000 + nsec
+            now = sim_now[0]
+            writer_write(conn, now if now is not None else clock.now().nanoseconds, raw)
+        return write
+
     def _subscribe(self, topic, msgtype, qos):
         try:
             cls = _msg_class(msgtype)
@@ -173,28 +196,7 @@ class RecorderNode(Node):
             # the first one.
             self._conns[topic].ext.offered_qos_profiles[:] = [qos_to_bag(qos)]
         stats = self._stats.setdefault(topic, TopicLoss(topic))
-        conn, writer_write = self._conns[topic], self._writer.write
-        if topic in self._tf_topics:
-            also, plain_write = self._tf_topics[topic], writer_write
-
-            def writer_write(conn, log_time, raw):
-                plain_write(conn, log_time, raw)
-                also(log_time, raw)
-        sim_now, is_clock = self._sim_now, topic == '/clock'
-
-        if not self._sim:
-            write = writer_write
-        else:
-            # Simulated receive time: the last /clock this recorder took (the node's
-            # TimeSource lags behind the drained bursts), the node clock before that.
-            def write(conn, _wall, raw):
-                if is_clock:
-                    sec, nsec = _CLOCK.unpack_from(raw, 4)
-                    sim_now[0] = sec * 1_000_000_000 + nsec
-                now = sim_now[0]
-                writer_write(conn, now if now is not None else clock.now().nanoseconds, raw)
-            clock = self.get_clock()
-
+        conn, write = self._conns[topic], self._write_for(topic)
         holder = []
 
         def drain():
