@@ -166,7 +166,7 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
                           {'executor': 'events'}, subscribes_states=True)]
         plant_parameters = {'probe_topic': ECHO_TOPIC}
     load0 = _load()
-    with _Steal() as steal:
+    with _Steal() as steal, _viewer(extra) as viewer:
         out = _retry(lambda attempt: run_graph(
             Path(tmp) / f'rt_{tag}_{attempt}', 'lyapunov', scenario, duration, 'realtime',
             domain_id=domain_id, extra_nodes=extra, fifo_priority=priority,
@@ -204,7 +204,31 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
            if n != 'machine_total'},
     }
     fig.update(record_figures(out.bag, steps=int(round(sim / 1e-3)) if sim else None))
+    fig.update(_viewer_figures(viewer))
     return fig
+
+
+#: ``--foxglove PORT``: every realtime run with the live view and a subscribed viewer.
+_FOXGLOVE_PORT = [None]
+
+
+def _viewer(extra):
+    """``--foxglove``: add the live view to ``extra``; return a subscribed viewer (or none)."""
+    import contextlib
+    if _FOXGLOVE_PORT[0] is None:
+        return contextlib.nullcontext()
+    from puma_fuzzy_ctc.benchmarks.viewer_client import ViewerClient
+    from puma_fuzzy_ctc.graph.launcher import foxglove_view_spec
+    extra.append(foxglove_view_spec(_FOXGLOVE_PORT[0]))
+    return ViewerClient(_FOXGLOVE_PORT[0])
+
+
+def _viewer_figures(viewer):
+    if viewer is None:
+        return {}
+    return {'viewer_messages': sum(viewer.messages.values()),
+            'viewer_joint_states': viewer.messages.get('/joint_states', 0),
+            'viewer_error': viewer.error or ''}
 
 
 def _retry(start, attempts=3):
@@ -299,6 +323,7 @@ def run(args):
     spin_n = int(getattr(args, 'idle_spin', 0) or 0)
     priority = int(getattr(args, 'priority', 50))
     echo = bool(getattr(args, 'echo', False))
+    _FOXGLOVE_PORT[0] = getattr(args, 'foxglove', None)
     info = machine()
     pair_dom = 150 + os.getpid() % 80
     runs = {}
@@ -362,7 +387,8 @@ def run(args):
                          'idle_spin_processes': spin_n,
                          'thread_priority_default_run': priority, 'mode': 'lyapunov',
                          'scenario_realtime': 'ramp', 'scenario_lockstep': 'step',
-                         'recorder': True, 'echo': echo, 'loadavg_1min_at_end': _load()}}
+                         'recorder': True, 'echo': echo, 'loadavg_1min_at_end': _load(),
+                         'foxglove_view_port': _FOXGLOVE_PORT[0]}}
 
 
 def _cell(value):
@@ -441,6 +467,10 @@ def main(argv=None):
     parser.add_argument('--echo', action='store_true',
                         help='run the echo node beside the controller (the plant then has a '
                              'reader and a subscription more)')
+    parser.add_argument('--foxglove', type=int, nargs='?', const=8765, default=None,
+                        metavar='PORT',
+                        help='every realtime run with the live view (foxglove_view) on PORT '
+                             '(default 8765) and a viewer subscribed to all its channels')
     parser.add_argument('--out', default='', help='write the Markdown tables here')
     parser.add_argument('--json', default='', help='write every figure as JSON here')
     args = parser.parse_args(argv)

@@ -63,6 +63,11 @@ def add_parser(sub):
                    help='SCHED_FIFO priority 1..99 of the plant\'s and the controller\'s '
                         'threads, 0 for normal scheduling (default: the params file\'s, '
                         '50; where not permitted, one warning and normal scheduling)')
+    p.add_argument('--foxglove', type=int, nargs='?', const=8765, default=None,
+                   metavar='PORT',
+                   help='serve a live view for Foxglove on ws://127.0.0.1:PORT (default port '
+                        '8765) while the run lasts: the foxglove_view node, 50 Hz per loop '
+                        'topic, off the 1 kHz path (docs/foxglove.md)')
     p.add_argument('--connect-timeout', type=float, default=60.0,
                    help='seconds to wait for the graph to connect (default 60)')
     p.set_defaults(func=_run)
@@ -115,7 +120,8 @@ def _run(args):
 
     from puma_fuzzy_ctc.bags import read_run
     from puma_fuzzy_ctc.graph.domain import check_namespace, requested_domain
-    from puma_fuzzy_ctc.graph.launcher import LaunchError, check_writable, remove_bag, run_graph
+    from puma_fuzzy_ctc.graph.launcher import (LaunchError, check_writable,
+                                               foxglove_view_spec, remove_bag, run_graph)
     from puma_fuzzy_ctc.graph.params_file import check_params_file
     from puma_fuzzy_ctc.evaluation.metrics import format_metrics_table, tracking_metrics
     from puma_fuzzy_ctc.control.reference import load_scenario
@@ -132,6 +138,7 @@ def _run(args):
         check_writable(out)  # before any process starts or anything is printed
         if args.params_file:
             check_params_file(args.params_file)
+        extra = [] if args.foxglove is None else [foxglove_view_spec(args.foxglove)]
     except LaunchError as exc:
         raise UserError(str(exc)) from None
     bag = out / (args.name or bag_name(scenario.name, args.mode, args.clock))
@@ -144,10 +151,14 @@ def _run(args):
             bag = fresh
     print(f'running {args.mode} on {scenario.name} for {duration:g} s ({args.clock}); '
           f'bag {bag}', flush=True)
+    if extra:
+        print(f'live view: ws://127.0.0.1:{args.foxglove} (Foxglove: open connection; '
+              'layout config/foxglove/puma_fuzzy_ctc.json)', flush=True)
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         outcome = run_graph(bag, args.mode, scenario, duration, args.clock,
                             domain_id=domain_id, domain_source=source, namespace=namespace,
+                            extra_nodes=extra,
                             params_file=args.params_file or None,
                             connect_timeout=args.connect_timeout,
                             fifo_priority=args.thread_priority,

@@ -29,7 +29,8 @@ from puma_fuzzy_ctc.wire import CONTROLLER_STATUS, RECORDER_STATUS
 
 __all__ = ['LaunchError', 'NodeSpec', 'Graph', 'RunOutcome', 'run_graph',
            'executable_command', 'free_domain_id', 'stop_process', 'ros_environment',
-           'check_writable', 'remove_bag', 'NODE_ORDER', 'STOP_ORDER', 'CRITICAL']
+           'check_writable', 'remove_bag', 'NODE_ORDER', 'STOP_ORDER', 'CRITICAL',
+           'foxglove_view_spec']
 
 #: Start order: the recorder first so it sees everything; the plant last.
 NODE_ORDER = ('recorder', 'reference', 'controller', 'plant')
@@ -47,6 +48,23 @@ class NodeSpec:
     command: list
     parameters: dict = field(default_factory=dict)
     subscribes_states: bool = False
+
+
+def foxglove_view_spec(port):
+    """
+    Return the NodeSpec of the live view (``foxglove_view`` on 127.0.0.1:``port``).
+
+    A one-line LaunchError if the port is taken, before any process starts. The view is no
+    critical process: its death is a fault reported at the end, the run goes on.
+    """
+    import socket
+    with socket.socket() as probe:
+        try:
+            probe.bind(('127.0.0.1', int(port)))
+        except (OSError, OverflowError, ValueError) as exc:
+            raise LaunchError(f'cannot serve the live view on 127.0.0.1:{port} ({exc}); '
+                              'choose another port: --foxglove PORT') from None
+    return NodeSpec('foxglove_view', executable_command('foxglove_view'), {'port': int(port)})
 
 
 class Graph(GraphMonitor):

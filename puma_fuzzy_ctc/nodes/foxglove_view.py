@@ -99,6 +99,7 @@ class FoxgloveViewNode(Node):
         self._server = self._start_server(foxglove, host, port)
         for name in VIEW_TOPICS:
             self._subscribe(name, rate)
+        self._kin = self._kinematics()   # /tf_static at once (the package's URDF till then)
         self.create_timer(_RESEND_S, self._resend)
         self.get_logger().info(f'Foxglove live view on ws://{host}:{self._server.port} '
                                f'({rate:g} Hz per loop topic)')
@@ -139,8 +140,8 @@ class FoxgloveViewNode(Node):
             if latched:
                 with self._lock:
                     self._latched[chan] = bytes(raw)
-            if is_description:
-                self._urdf = bytes(raw)
+            if is_description:   # this arm's URDF: the next state rebuilds the kinematics
+                self._urdf, self._kin = bytes(raw), None
             if is_state:
                 self._publish_tf(bytes(raw))
         pkg, kind, cls = TOPIC_TYPES[name].split('/')
@@ -148,6 +149,7 @@ class FoxgloveViewNode(Node):
         self.create_subscription(msg_class, topic, on_raw, qos, raw=True)
 
     def _kinematics(self):
+        """Parse the URDF (received, else the package's) and publish /tf_static."""
         from puma_fuzzy_ctc.bags.tf import decode_string, encode_tf, tf_frames
         from puma_fuzzy_ctc.model.kinematics import Kinematics
         from puma_fuzzy_ctc.model.urdf import urdf_file
