@@ -13,6 +13,9 @@ Modules, one concept each:
 - `topics`: which topics hold the states (any JointState topic, namespaced ones too), the
   commands, the reference, the diagnostics and the parameter events.
 - `runs`: `read_run` and `RunData`, the signals of one recorded run.
+- `tf`: ``/tf`` and ``/tf_static`` from the recorded states and the URDF (the recorder's
+  `TfWriter`, the TFMessage CDR encoder).
+- `export`: a copy of a bag with ``/tf``, ``/tf_static`` and ``robot_description`` added.
 
 Topic names, message types, joint names, the stamp tag and `RECORDER_STATS_KEY` come from
 `puma_fuzzy_ctc.wire`; they are re-exported here for the readers of bags.
