@@ -44,6 +44,7 @@ class ViewerClient:
         return None
 
     def _run(self):
+        from websockets.exceptions import ConnectionClosedOK
         try:
             ws = self._connect()
             if ws is None:
@@ -51,6 +52,8 @@ class ViewerClient:
                 return
             with ws:
                 self._take(ws)
+        except ConnectionClosedOK:
+            pass   # the view stopped with the run: the normal end
         except Exception as exc:  # noqa: BLE001 - reported with the figures
             self.error = f'{type(exc).__name__}: {exc}'
 
