@@ -42,6 +42,14 @@ def _open_reader(path):
     return reader
 
 
+def _custom_data(path):
+    """Return the ``custom_data`` of a bag's metadata.yaml (empty without one)."""
+    from puma_fuzzy_ctc.bags.storage import metadata
+    if not (path / 'metadata.yaml').is_file():
+        return {}
+    return dict(metadata(path).get('custom_data') or {})
+
+
 def export_bag(path, out, states_topic=None, urdf=None, every=TF_EVERY):
     """
     Write a copy of bag ``path`` with /tf, /tf_static and robot_description to ``out``.
@@ -137,8 +145,8 @@ def _copy(reader, writer, ts, state, urdf, every, out):
         raise BagError(f'no /tf from {state}: {tf.problem or "it holds no states"}')
     # the recorder's statistics and controller parameters go along (replay and analyze
     # read them)
-    for key, value in (getattr(getattr(reader, 'metadata', None), 'custom', None) or {}).items():
-        writer.set_custom_data(key, value)
+    for key, value in _custom_data(reader.path).items():
+        writer.set_custom_data(key, str(value))
     writer.close()
     return {'messages': count, 'tf': tf.written, 'states_topic': state,
             'tf_static': TF_STATIC_TOPIC, 'out': str(out)}

@@ -158,3 +158,41 @@ def test_export_cli_one_line_error(tmp_path, capsys):
     assert main(['export', str(tmp_path / 'nothing'), '--out', str(tmp_path / 'o')]) == 2
     err = capsys.readouterr().err
     assert err.count('\n') == 1 and 'bag not found' in err
+
+
+def test_export_of_our_mcap_bag_uses_its_robot_description_and_keeps_custom_data(tmp_path):
+    # a bag in the recorder's format (rosbag2 MCAP) from before /tf: its robot_description
+    # (here with joint_1 raised by 0.25 m) must drive the transforms, none is added, and
+    # the recorder's custom_data (controller parameters, losses) goes along
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from puma_fuzzy_ctc.wire import RECORDER_STATS_KEY
+    ts = typestore()
+    t = ts.types
+    urdf = urdf_file().read_text().replace('<origin xyz="0 0 0.672" rpy="0 0 0"/>',
+                                           '<origin xyz="0 0 0.922" rpy="0 0 0"/>')
+    assert '0.922' in urdf
+    src = tmp_path / 'ours'
+    with Writer(src, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        desc = w.add_connection('/robot_description', 'std_msgs/msg/String', typestore=ts)
+        js = w.add_connection('/joint_states', 'sensor_msgs/msg/JointState', typestore=ts)
+        w.write(desc, T0, bytes(ts.serialize_cdr(t['std_msgs/msg/String'](data=urdf),
+                                                 'std_msgs/msg/String')))
+        for i in range(25):
+            stamp = t['builtin_interfaces/msg/Time'](sec=i, nanosec=0)
+            msg = t['sensor_msgs/msg/JointState'](
+                header=t['std_msgs/msg/Header'](stamp=stamp, frame_id=''),
+                name=['joint_1', 'joint_2', 'joint_3'], position=np.array([0.1 * i, 0, 0]),
+                velocity=np.zeros(3), effort=np.zeros(3))
+            w.write(js, T0 + i, bytes(ts.serialize_cdr(msg, 'sensor_msgs/msg/JointState')))
+        w.set_custom_data(RECORDER_STATS_KEY, '{"stop_signal": "SIGINT"}')
+    out = tmp_path / 'out'
+    assert export_bag(src, out)['tf'] == 3
+    msgs, _ = _messages(out)
+    assert len(msgs['/robot_description']) == 1
+    for log_t, tf in msgs['/tf']:
+        link_1 = tf.transforms[0]
+        assert link_1.transform.translation.z == 0.922
+        assert link_1.header.stamp.sec == (log_t - T0)   # states 0, 10, 20
+    import yaml
+    meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['custom_data'][RECORDER_STATS_KEY] == '{"stop_signal": "SIGINT"}'
