@@ -8,4 +8,4 @@ callable, so ``--help`` stays fast.
 
 #: Subcommand module names, in the order ``--help`` lists them.
 COMMANDS = ('run', 'compare', 'rules', 'tune', 'study', 'analyze', 'replay', 'export',
-            'bench')
+            'bench', 'load')
