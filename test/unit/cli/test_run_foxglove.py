@@ -1,7 +1,7 @@
 """
 ``run --foxglove [PORT]``: the option's parsing and a taken port refused before any process.
 
-The live view itself is tested with real processes in test/ros/test_foxglove_view.py.
+The live view itself is tested with real processes in test/ros/test_live_view.py.
 """
 
 import socket
