@@ -44,16 +44,16 @@ Also ``python -m puma_fuzzy_ctc.benchmarks.loop [--duration S] [--out MD]``.
 import argparse
 import math
 import os
-import platform
 import sys
 import tempfile
 from pathlib import Path
 
 from puma_fuzzy_ctc.benchmarks.load import Background, cpu_times, steal_share
 from puma_fuzzy_ctc.benchmarks.loop_report import markdown
+from puma_fuzzy_ctc.machine import machine_details
 from puma_fuzzy_ctc.wire import CONTROLLER_STATUS, PLANT_STATUS
 
-__all__ = ['run', 'machine', 'main', 'markdown', 'target_met', 'bracket', 'TARGETS',
+__all__ = ['run', 'main', 'markdown', 'target_met', 'bracket', 'TARGETS',
            'RATIO_TARGETS', 'PAIR_FIGURES']
 
 #: name -> (target, unit, sense) of the default-settings realtime run (issue 12).
@@ -69,20 +69,6 @@ RATIO_TARGETS = {
     'controller_rtt_p50_over_bare': 1.15,
     'lockstep_step_p50_over_bare_rtt_p50': 1.25,
 }
-
-
-def machine():
-    """nproc, CPU model, Python version, load average."""
-    model = ''
-    try:
-        for line in open('/proc/cpuinfo'):
-            if line.startswith('model name'):
-                model = line.split(':', 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {'nproc': os.cpu_count(), 'cpu': model or platform.processor(),
-            'python': platform.python_version(), 'loadavg_1min_at_start': _load()}
 
 
 class _Steal:
@@ -114,6 +100,7 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
     """One realtime run with the recorder (and the echo); the nodes' figures and the bag's."""
     from puma_fuzzy_ctc.benchmarks.echo import ECHO_TOPIC
     from puma_fuzzy_ctc.benchmarks.loop_record import record_figures
+    from puma_fuzzy_ctc.benchmarks.viewer_client import viewer_figures, viewer_for
     from puma_fuzzy_ctc.control.reference import load_scenario
     from puma_fuzzy_ctc.graph.launcher import NodeSpec, run_graph
     scenario = load_scenario('ramp', duration=duration)
@@ -123,7 +110,7 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
                           {'executor': 'events'}, subscribes_states=True)]
         plant_parameters = {'probe_topic': ECHO_TOPIC}
     load0 = _load()
-    with _Steal() as steal, _viewer(extra) as viewer:
+    with _Steal() as steal, viewer_for(_FOXGLOVE_PORT[0], extra) as viewer:
         out = _retry(lambda attempt: run_graph(
             Path(tmp) / f'rt_{tag}_{attempt}', 'lyapunov', scenario, duration, 'realtime',
             domain_id=domain_id, extra_nodes=extra, fifo_priority=priority,
@@ -161,31 +148,12 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
            if n != 'machine_total'},
     }
     fig.update(record_figures(out.bag, steps=int(round(sim / 1e-3)) if sim else None))
-    fig.update(_viewer_figures(viewer))
+    fig.update(viewer_figures(viewer))
     return fig
 
 
 #: ``--foxglove PORT``: every realtime run with the live view and a subscribed viewer.
 _FOXGLOVE_PORT = [None]
-
-
-def _viewer(extra):
-    """``--foxglove``: add the live view to ``extra``; return a subscribed viewer (or none)."""
-    import contextlib
-    if _FOXGLOVE_PORT[0] is None:
-        return contextlib.nullcontext()
-    from puma_fuzzy_ctc.benchmarks.viewer_client import ViewerClient
-    from puma_fuzzy_ctc.graph.launcher import foxglove_view_spec
-    extra.append(foxglove_view_spec(_FOXGLOVE_PORT[0]))
-    return ViewerClient(_FOXGLOVE_PORT[0])
-
-
-def _viewer_figures(viewer):
-    if viewer is None:
-        return {}
-    return {'viewer_messages': sum(viewer.messages.values()),
-            'viewer_joint_states': viewer.messages.get('/joint_states', 0),
-            'viewer_error': viewer.error or ''}
 
 
 def _retry(start, attempts=3):
@@ -281,7 +249,7 @@ def run(args):
     priority = int(getattr(args, 'priority', 50))
     echo = bool(getattr(args, 'echo', False))
     _FOXGLOVE_PORT[0] = getattr(args, 'foxglove', None)
-    info = machine()
+    info = machine_details()
     pair_dom = 150 + os.getpid() % 80
     runs = {}
     with tempfile.TemporaryDirectory(prefix='bench_loop_') as tmp:
@@ -399,8 +367,8 @@ def main(argv=None):
             parser.error(f'--burst-load must be within 0..95 %; got {share:g}')
     if not 0 <= args.priority <= 99:
         parser.error(f'--priority must be within 0..99 (SCHED_FIFO); got {args.priority}')
-    from puma_fuzzy_ctc.cli.bench import check_output_file
     from puma_fuzzy_ctc.errors import UserError
+    from puma_fuzzy_ctc.graph.processes import check_output_file
     for flag, path in (('--out', args.out), ('--json', args.json)):
         if path:
             try:  # before the runs, not after them

@@ -12,7 +12,7 @@ def markdown(res):
     from puma_fuzzy_ctc.benchmarks.loop import RATIO_TARGETS
     m = res['machine']
     lines = [f"Machine: {m['nproc']} CPUs, {m['cpu']}, Python {m['python']}, load average "
-             f"{m['loadavg_1min_at_start']} at start, "
+             f"{m['load_average'][0]} at start, "
              f"{res['settings']['loadavg_1min_at_end']} at end.", '']
     graph = sorted((k for k in res['runs'] if k.startswith('realtime')),
                    key=lambda k: k != 'realtime_default')   # the gated run first

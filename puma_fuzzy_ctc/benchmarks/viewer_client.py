@@ -11,7 +11,7 @@ import json
 import threading
 import time
 
-__all__ = ['ViewerClient']
+__all__ = ['ViewerClient', 'viewer_for', 'viewer_figures']
 
 
 class ViewerClient:
@@ -77,3 +77,27 @@ class ViewerClient:
                     subs.append({'id': next_id, 'channelId': channel['id']})
                     next_id += 1
                 ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
+
+
+def viewer_for(port, extra):
+    """
+    Return a viewer of the live view on ``port``, added to ``extra`` (NodeSpecs), or none.
+
+    ``port`` None: a null context (no view, no viewer); ``bench loop`` without
+    ``--foxglove``.
+    """
+    import contextlib
+    if port is None:
+        return contextlib.nullcontext()
+    from puma_fuzzy_ctc.graph.launcher import foxglove_view_spec
+    extra.append(foxglove_view_spec(port))
+    return ViewerClient(port)
+
+
+def viewer_figures(viewer):
+    """Return the figures of a viewer (empty for none): messages taken, of them states."""
+    if viewer is None:
+        return {}
+    return {'viewer_messages': sum(viewer.messages.values()),
+            'viewer_joint_states': viewer.messages.get('/joint_states', 0),
+            'viewer_error': viewer.error or ''}

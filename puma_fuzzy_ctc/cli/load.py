@@ -51,7 +51,7 @@ def _check(args):
         raise UserError('give a COMMAND or --duration, not both (the command decides '
                         'how long the load lasts)')
     if args.json:
-        from puma_fuzzy_ctc.cli.bench import check_output_file
+        from puma_fuzzy_ctc.graph.processes import check_output_file
         check_output_file(args.json)
 
 
