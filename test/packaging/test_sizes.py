@@ -25,10 +25,8 @@ IDS = [str(p.relative_to(PACKAGE)) for p in MODULES]
 KNOWN_LONG_FUNCTIONS = {
     'benchmarks/analyze.py': 'write_bag', 'benchmarks/bare_pair.py': '_publisher',
     'benchmarks/core.py': 'run', 'benchmarks/loop.py': 'run', 'cli/tune.py': '_run',
-    'nodes/recorder.py': 'RecorderNode._subscribe',
 }
-KNOWN_LONG_MODULES = {'bags/cdr.py', 'nodes/plant.py',
-                      'nodes/recorder.py', 'simulation/drive.py'}
+KNOWN_LONG_MODULES = {'bags/cdr.py', 'nodes/plant.py', 'simulation/drive.py'}
 
 
 def _cases(known):
