@@ -63,6 +63,11 @@ def add_parser(sub):
                    help='SCHED_FIFO priority 1..99 of the plant\'s and the controller\'s '
                         'threads, 0 for normal scheduling (default: the params file\'s, '
                         '50; where not permitted, one warning and normal scheduling)')
+    p.add_argument('--foxglove', type=int, nargs='?', const=8765, default=None,
+                   metavar='PORT',
+                   help='serve a live view for Foxglove on ws://127.0.0.1:PORT (default port '
+                        '8765) while the run lasts: the foxglove_view node, 50 Hz per loop '
+                        'topic, off the 1 kHz path (docs/foxglove.md)')
     p.add_argument('--connect-timeout', type=float, default=60.0,
                    help='seconds to wait for the graph to connect (default 60)')
     p.set_defaults(func=_run)
@@ -127,7 +132,8 @@ def _prepare(args):
 
     from puma_fuzzy_ctc.control.reference import load_scenario
     from puma_fuzzy_ctc.graph.domain import check_namespace, requested_domain
-    from puma_fuzzy_ctc.graph.launcher import LaunchError, check_writable, remove_bag
+    from puma_fuzzy_ctc.graph.launcher import (LaunchError, check_writable,
+                                               foxglove_view_spec, remove_bag)
     from puma_fuzzy_ctc.graph.params_file import check_params_file
 
     scenario = load_scenario(args.scenario, duration=args.duration)
@@ -141,6 +147,8 @@ def _prepare(args):
         check_writable(out)  # before any process starts or anything is printed
         if args.params_file:
             check_params_file(args.params_file)
+        if args.foxglove is not None:   # a taken port fails here, not in the view's log
+            foxglove_view_spec(args.foxglove)
     except LaunchError as exc:
         raise UserError(str(exc)) from None
     bag = out / (args.name or bag_name(scenario.name, args.mode, args.clock))
@@ -156,14 +164,18 @@ def _prepare(args):
 
 def _launch(args, scenario, domain, namespace, bag):
     """Run the graph; return its `RunOutcome`, or the exit code after a SIGTERM."""
-    from puma_fuzzy_ctc.graph.launcher import LaunchError, run_graph
+    from puma_fuzzy_ctc.graph.launcher import LaunchError, foxglove_view_spec, run_graph
 
     domain_id, source = domain
+    extra = [] if args.foxglove is None else [foxglove_view_spec(args.foxglove)]
+    if extra:
+        print(f'live view: ws://127.0.0.1:{args.foxglove} (Foxglove: open connection; '
+              'layout config/foxglove/puma_fuzzy_ctc.json)', flush=True)
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return run_graph(bag, args.mode, scenario, scenario.duration, args.clock,
                          domain_id=domain_id, domain_source=source, namespace=namespace,
-                         params_file=args.params_file or None,
+                         extra_nodes=extra, params_file=args.params_file or None,
                          connect_timeout=args.connect_timeout,
                          fifo_priority=args.thread_priority,
                          announce=lambda text: print(text, flush=True))
@@ -219,5 +231,8 @@ def _report(args, scenario, bag, outcome):
 def _plot(path, run, q_ref, title):
     from types import SimpleNamespace
 
-    from puma_fuzzy_ctc.evaluation.plots import plot_tracking
-    plot_tracking(path, {'run': SimpleNamespace(t=run.t, q=run.q, q_ref=q_ref)}, title)
+    from puma_fuzzy_ctc.evaluation.plots import plot_run
+    from puma_fuzzy_ctc.model.limits import TORQUE_LIMITS
+    # the states' effort is the torque the drive applied (after its clamp at the limits)
+    plot_run(path, {'run': SimpleNamespace(t=run.t, q=run.q, q_ref=q_ref, tau=run.effort)},
+             title, TORQUE_LIMITS)
