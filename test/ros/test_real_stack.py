@@ -16,11 +16,10 @@ applied effort), as a JointGroupEffortController in front of a real arm does. Ca
 - a **controller SIGKILL** mid-motion: nothing in our nodes can act, so the plant keeps
   applying the last law torque (asserted exactly) while the arm moves on (printed).
 
-Domain ids 201..215 (the other ROS test files use 1..200); discovery on this host; every
-wait bounded; every process stopped at teardown (``procs``).
+Domain ids: this module's row of `harness.DOMAINS`; discovery on this host; every wait
+bounded; every process stopped at teardown (``procs``).
 """
 
-import itertools
 import os
 import signal
 import time
@@ -33,34 +32,35 @@ from puma_fuzzy_ctc.model.limits import TORQUE_LIMITS
 from puma_fuzzy_ctc.nodes.controller import HOLD_REPEATS
 from puma_fuzzy_ctc.wire import CONTROLLER_STATUS, PLANT_STATUS
 
-from _peer import Peer, start_node  # noqa: I100 - the test directory's helper
+from harness import alive as _alive, start_node  # noqa: I100 - the test directory's
 
-_IDS = itertools.count()
 _NS = 1_000_000_000
 CMD = 'effort_controller/commands'
 STATE_TIMEOUT = 0.1     # the controller's default
 
 
 @pytest.fixture
-def peer(monkeypatch):
-    """Return the test's peer on a domain of 201..215, distinct per test of this session."""
-    domain = 201 + (os.getpid() * 3 + next(_IDS)) % 15
-    p = Peer(domain, monkeypatch)
-    p.domain_id = domain
-    yield p
-    p.close()
+def peer(domain_id, probe_factory):
+    """Return the test's probe (plant states only) on this module's domain."""
+    p = probe_factory(domain_id, plant_states_only=True)
+    p.domain_id = domain_id
+    return p
+
+
+def _wait(peer, what, timeout, procs, message):
+    peer.wait_for(what, timeout, _alive(*procs), message)
 
 
 def _start(peer, tmp_path, procs, *plant_params):
     """Start reference (the step), controller and a forward plant; wait for states."""
     domain = peer.domain_id
     ref = start_node('reference', domain, tmp_path)
-    ctrl = start_node('controller', domain, tmp_path, 'diagnostics_rate_hz:=20.0')
-    plant = start_node('plant', domain, tmp_path, 'command_semantics:=forward',
-                       'start_min_subscribers:=2', 'diagnostics_rate_hz:=20.0',
-                       *plant_params)
+    ctrl = start_node('controller', domain, tmp_path, args=('diagnostics_rate_hz:=20.0',))
+    plant = start_node('plant', domain, tmp_path, args=(
+        'command_semantics:=forward', 'start_min_subscribers:=2',
+        'diagnostics_rate_hz:=20.0', *plant_params))
     procs += [ref, ctrl, plant]
-    peer.wait_for(lambda: len(peer.states) > 50, 90, (ref, ctrl, plant), 'states flowing')
+    _wait(peer, lambda: len(peer.states) > 50, 90, (ref, ctrl, plant), 'states flowing')
     return ref, ctrl, plant
 
 
@@ -76,7 +76,7 @@ def _moving(peer):
     """Whether the last two states the peer saw differ by more than 0.1 mrad per ms."""
     if len(peer.states) < 2:
         return False
-    (_, s0, q0, _), (_, s1, q1, _) = peer.states[-2:]
+    (_, s0, q0, _, _), (_, s1, q1, _, _) = peer.states[-2:]
     return s1 > s0 and np.abs(np.subtract(q1, q0)).max() / ((s1 - s0) / 1e6) > 1e-4
 
 
@@ -90,68 +90,32 @@ def _ramp_from_here(peer, alive):
     """Give a 3 s ramp of 0.9 rad from the current pose (0.3 rad/s): a long motion."""
     from puma_fuzzy_ctc.control.reference import Reference
     from puma_fuzzy_ctc.nodes.convert import reference_to_trajectory
-    peer.wait_for(lambda: _at_rest(peer), 60, alive, 'at rest')
+    _wait(peer, lambda: _at_rest(peer), 60, alive, 'at rest')
     q = np.array(peer.states[-1][2])
     ref = Reference([0.0, 3.0], [q, q + np.array([-0.9, 0.9, -0.9])])
     peer.traj_pub.publish(reference_to_trajectory(ref, ['joint_1', 'joint_2', 'joint_3']))
-    peer.wait_for(lambda: _moving(peer), 30, alive, 'moving')
+    _wait(peer, lambda: _moving(peer), 30, alive, 'moving')
 
 
-class _Caller:
-    """Parameter calls from a node and executor of their own: the peer's is busy at 1 kHz."""
-
-    def __init__(self, peer):
-        from rclpy.executors import SingleThreadedExecutor
-        import rclpy
-        self.node = rclpy.create_node('stall_caller', context=peer.ctx)
-        self.executor = SingleThreadedExecutor(context=peer.ctx)
-        self.executor.add_node(self.node)
-
-    def set(self, node, name, value, timeout=30.0):
-        """Set parameter ``name`` of ``node``; re-send every 3 s unanswered (idempotent)."""
-        from rclpy.parameter import Parameter
-        from rcl_interfaces.srv import SetParameters
-        client = self.node.create_client(SetParameters, f'/{node}/set_parameters')
-        req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
-        end = time.monotonic() + timeout
-        try:
-            while not client.service_is_ready():
-                assert time.monotonic() < end, f'/{node}/set_parameters not available'
-                self.executor.spin_once(timeout_sec=0.05)
-            while True:
-                future, sent = client.call_async(req), time.monotonic()
-                while not future.done() and time.monotonic() - sent < 3.0:
-                    assert time.monotonic() < end, f'/{node}/set_parameters did not answer'
-                    self.executor.spin_once(timeout_sec=0.01)
-                if future.done():
-                    return future.result().results[0]
-        finally:
-            self.node.destroy_client(client)
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-
-
-def _stall(peer, caller, alive):
+def _stall(peer, alive):
     """Pause the plant's states until the controller holds; return what the test judges."""
-    n_cmd = len(peer.commands[CMD])
-    res = caller.set('plant', 'pause_states', True)
+    n_cmd = len(peer.commands_on[CMD])
+    res = peer.set_parameter('plant', 'pause_states', True)
     assert res.successful, res.reason
     holds0 = int(_figure(peer, CONTROLLER_STATUS, 'hold_commands') or 0)
     # stale, and the hold repeated at least twice more (hold_rate_hz, 20 Hz by default)
-    peer.wait_for(lambda: _figure(peer, CONTROLLER_STATUS, 'state_stale') == 'True'
-                  and int(_figure(peer, CONTROLLER_STATUS, 'hold_commands')) >= holds0 + 3,
-                  30, alive, 'the controller holds')
-    peer.wait_for(lambda: len(peer.commands[CMD]) >= n_cmd + 3, 30, alive, 'holds seen')
+    _wait(peer, lambda: _figure(peer, CONTROLLER_STATUS, 'state_stale') == 'True'
+          and int(_figure(peer, CONTROLLER_STATUS, 'hold_commands')) >= holds0 + 3,
+          30, alive, 'the controller holds')
+    _wait(peer, lambda: len(peer.commands_on[CMD]) >= n_cmd + 3, 30, alive, 'holds seen')
     applied = peer.diag[PLANT_STATUS]
-    peer.wait_for(lambda: peer.diag[PLANT_STATUS] is not applied, 10, alive, 'plant status')
+    _wait(peer, lambda: peer.diag[PLANT_STATUS] is not applied, 10, alive, 'plant status')
     return peer.diag[PLANT_STATUS], peer.diag[CONTROLLER_STATUS], n_cmd
 
 
 def _judge_stall(peer, plant_fig, ctrl_fig, n_cmd, label):
     """Judge the order of events and the plant's held command (the module docstring)."""
-    after = peer.commands[CMD][n_cmd:]
+    after = peer.commands_on[CMD][n_cmd:]
     last = after[-1][2]                  # the last good state's stamp: the holds name it
     labels = [c[2] for c in after]
     assert labels == sorted(labels), 'a command named an older state than one before it'
@@ -178,16 +142,16 @@ def _judge_stall(peer, plant_fig, ctrl_fig, n_cmd, label):
           f'applies {_floats(plant_fig["applied_effort"]).round(3).tolist()} N m')
 
 
-def _resume(peer, caller, alive):
+def _resume(peer, alive):
     recoveries = int(_figure(peer, CONTROLLER_STATUS, 'recoveries'))
-    res = caller.set('plant', 'pause_states', False)
+    res = peer.set_parameter('plant', 'pause_states', False)
     assert res.successful, res.reason
     n_states = len(peer.states)
-    peer.wait_for(lambda: len(peer.states) > n_states + 20, 30, alive, 'states again')
-    peer.wait_for(lambda: int(_figure(peer, CONTROLLER_STATUS, 'recoveries'))
-                  == recoveries + 1, 30, alive, 'control resumes')
+    _wait(peer, lambda: len(peer.states) > n_states + 20, 30, alive, 'states again')
+    _wait(peer, lambda: int(_figure(peer, CONTROLLER_STATUS, 'recoveries'))
+          == recoveries + 1, 30, alive, 'control resumes')
     first = peer.states[n_states][1]
-    assert any(c[2] is not None and c[2] >= first for c in peer.commands[CMD]), \
+    assert any(c[2] is not None and c[2] >= first for c in peer.commands_on[CMD]), \
         'no law command answers a state after the stall'
 
 
@@ -199,14 +163,10 @@ def test_state_stall_the_controller_holds_and_the_forward_plant_applies_the_hold
     if when == 'mid-motion':
         _ramp_from_here(peer, alive)
     else:   # the step settles within about 1.5 s
-        peer.wait_for(lambda: _at_rest(peer), 60, alive, 'at rest')
-    caller = _Caller(peer)
-    try:
-        plant_fig, ctrl_fig, n_cmd = _stall(peer, caller, alive)
-        _judge_stall(peer, plant_fig, ctrl_fig, n_cmd, when)
-        _resume(peer, caller, alive)
-    finally:
-        caller.close()
+        _wait(peer, lambda: _at_rest(peer), 60, alive, 'at rest')
+    plant_fig, ctrl_fig, n_cmd = _stall(peer, alive)
+    _judge_stall(peer, plant_fig, ctrl_fig, n_cmd, when)
+    _resume(peer, alive)
 
 
 def test_controller_shutdown_sends_its_hold_several_times(tmp_path, procs, peer):
@@ -217,11 +177,11 @@ def test_controller_shutdown_sends_its_hold_several_times(tmp_path, procs, peer)
     """
     ref, ctrl, plant = _start(peer, tmp_path, procs)
     alive = (ref, ctrl, plant)
-    peer.wait_for(lambda: len(peer.commands[CMD]) > 100, 30, alive, 'commands')
+    _wait(peer, lambda: len(peer.commands_on[CMD]) > 100, 30, alive, 'commands')
     os.killpg(ctrl.pid, signal.SIGINT)
     assert ctrl.wait(timeout=20) == 0
     peer.spin(1.0)
-    cmds = peer.commands[CMD]
+    cmds = peer.commands_on[CMD]
     g_last = np.array(cmds[-1][1])
     # the holds: the commands after the law's answer to the last state (which names the
     # same state and, at rest, agrees with G(q) to 1e-12 N m; told apart by place)
@@ -230,7 +190,7 @@ def test_controller_shutdown_sends_its_hold_several_times(tmp_path, procs, peer)
     # best effort, depth 1 at the plant, reliable depth 10 at this peer: all arrive here
     assert len(tail) == HOLD_REPEATS, len(tail)
     assert all(c[1] == tail[0][1] for c in tail)
-    peer.wait_for(lambda: PLANT_STATUS in peer.diag, 10, (plant,), 'plant status')
+    _wait(peer, lambda: PLANT_STATUS in peer.diag, 10, (plant,), 'plant status')
     np.testing.assert_allclose(_floats(peer.diag[PLANT_STATUS]['applied_effort']), g_last,
                                rtol=0, atol=1e-9)
     log = (tmp_path / 'controller.log').read_text()
@@ -250,11 +210,11 @@ def test_controller_sigkill_leaves_the_last_law_torque_applied(tmp_path, procs, 
     t_kill = time.monotonic()
     ctrl.wait(timeout=5)
     peer.spin(0.2)                       # commands in flight land
-    last = np.array(peer.commands[CMD][-1][1])
+    last = np.array(peer.commands_on[CMD][-1][1])
     n = len(peer.states)
-    peer.wait_for(lambda: len(peer.states) > n + 200, 30, (plant,), 'states after the kill')
+    _wait(peer, lambda: len(peer.states) > n + 200, 30, (plant,), 'states after the kill')
     after = peer.states[n:]
-    effort = np.array([s[3] for s in after])
+    effort = np.array([s.effort for s in after])
     np.testing.assert_array_equal(effort, np.broadcast_to(last, effort.shape))
     q = np.array([s[2] for s in after])
     span = (after[-1][1] - after[0][1]) / _NS
