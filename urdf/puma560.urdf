@@ -120,36 +120,56 @@
     <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
   </joint>
   <ros2_control name="puma560_system" type="system">
-    <!-- The hardware plugin: mock_components/GenericSystem echoes the
-         commands as states (tests, dry runs). For the real arm put its
-         driver's plugin here (and its parameters); see docs/ros.md. -->
+    <!-- The hardware plugin (choose it with scripts/make_urdf.py): the mock,
+         mock_components/GenericSystem, mirrors each command into the state
+         of the same name (tests, dry runs; nothing moves). Effort commands
+         are bounded by min/max, enforced when the controller manager has
+         enforce_command_limits: true. See docs/ros.md. -->
     <hardware>
       <plugin>mock_components/GenericSystem</plugin>
     </hardware>
     <joint name="joint_1">
-      <command_interface name="effort"/>
+      <command_interface name="effort">
+        <param name="min">-97.6</param>
+        <param name="max">97.6</param>
+      </command_interface>
       <state_interface name="position">
         <param name="initial_value">0.0</param>
       </state_interface>
       <state_interface name="velocity">
+        <param name="initial_value">0.0</param>
+      </state_interface>
+      <state_interface name="effort">
         <param name="initial_value">0.0</param>
       </state_interface>
     </joint>
     <joint name="joint_2">
-      <command_interface name="effort"/>
+      <command_interface name="effort">
+        <param name="min">-186.4</param>
+        <param name="max">186.4</param>
+      </command_interface>
       <state_interface name="position">
         <param name="initial_value">0.0</param>
       </state_interface>
       <state_interface name="velocity">
+        <param name="initial_value">0.0</param>
+      </state_interface>
+      <state_interface name="effort">
         <param name="initial_value">0.0</param>
       </state_interface>
     </joint>
     <joint name="joint_3">
-      <command_interface name="effort"/>
+      <command_interface name="effort">
+        <param name="min">-89.4</param>
+        <param name="max">89.4</param>
+      </command_interface>
       <state_interface name="position">
         <param name="initial_value">0.0</param>
       </state_interface>
       <state_interface name="velocity">
+        <param name="initial_value">0.0</param>
+      </state_interface>
+      <state_interface name="effort">
         <param name="initial_value">0.0</param>
       </state_interface>
     </joint>

@@ -35,6 +35,7 @@ for Python, ``models.DH.Puma560``); the height changes neither A(q) nor G(q).
 import math
 from pathlib import Path
 
+from puma_fuzzy_ctc.model.hardware import Hardware, gazebo_lines, ros2_control_lines
 from puma_fuzzy_ctc.model.limits import POSITION_LIMITS, TORQUE_LIMITS, VELOCITY_LIMITS
 from puma_fuzzy_ctc.wire import DEFAULT_JOINTS
 
@@ -47,7 +48,7 @@ JOINTS = DEFAULT_JOINTS
 #: Height of the shoulder (joint 2's axis, frame 1's origin) above the mounting surface, m.
 BASE_HEIGHT = 0.672
 #: The stock ros2_control hardware plugin for tests; a real driver names its own.
-DEFAULT_HARDWARE_PLUGIN = 'mock_components/GenericSystem'
+DEFAULT_HARDWARE_PLUGIN = Hardware().plugin
 
 _HALF_PI = math.pi / 2.0
 
@@ -142,36 +143,17 @@ def _joint(index, parent, child, row, limits):
     return lines
 
 
-def _ros2_control(plugin):
-    lines = [f'  <ros2_control name="{ROBOT_NAME}_system" type="system">',
-             '    <!-- The hardware plugin: mock_components/GenericSystem echoes the',
-             '         commands as states (tests, dry runs). For the real arm put its',
-             '         driver\'s plugin here (and its parameters); see docs/ros.md. -->',
-             '    <hardware>',
-             f'      <plugin>{plugin}</plugin>',
-             '    </hardware>']
-    for name in JOINTS:
-        lines += [f'    <joint name="{name}">',
-                  '      <command_interface name="effort"/>',
-                  '      <state_interface name="position">',
-                  '        <param name="initial_value">0.0</param>',
-                  '      </state_interface>',
-                  '      <state_interface name="velocity">',
-                  '        <param name="initial_value">0.0</param>',
-                  '      </state_interface>',
-                  '    </joint>']
-    lines.append('  </ros2_control>')
-    return lines
-
-
-def urdf_text(hardware_plugin=DEFAULT_HARDWARE_PLUGIN):
+def urdf_text(hardware_plugin=DEFAULT_HARDWARE_PLUGIN, hardware=None):
     """
     Return the PUMA-560 URDF as text (the content of ``urdf/puma560.urdf``).
 
     Parameters
     ----------
     hardware_plugin : str
-        The ``<ros2_control>`` hardware plugin (default the stock mock system).
+        The ``<ros2_control>`` hardware plugin (default the stock mock system), with no
+        parameters; ignored when ``hardware`` is given.
+    hardware : puma_fuzzy_ctc.model.hardware.Hardware, optional
+        The plugin and its parameters (`puma_fuzzy_ctc.model.hardware.hardware_preset`).
 
     Returns
     -------
@@ -201,7 +183,10 @@ def urdf_text(hardware_plugin=DEFAULT_HARDWARE_PLUGIN):
         lines += _link(child, row)
         lines += _joint(i, parent, child, row, limits)
         parent = child
-    lines += _ros2_control(hardware_plugin)
+    if hardware is None:
+        hardware = Hardware(hardware_plugin)
+    lines += ros2_control_lines(f'{ROBOT_NAME}_system', JOINTS, hardware)
+    lines += gazebo_lines(hardware)
     lines.append('</robot>')
     return '\n'.join(lines) + '\n'
 
@@ -212,9 +197,9 @@ def urdf_file():
     return config_dir().parent / 'urdf' / f'{ROBOT_NAME}.urdf'
 
 
-def write_urdf(path):
-    """Write `urdf_text` to ``path`` and return the path."""
+def write_urdf(path, hardware=None):
+    """Write `urdf_text` (with ``hardware``, default the mock) to ``path``; return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(urdf_text())
+    path.write_text(urdf_text(hardware=hardware))
     return path

@@ -5,6 +5,7 @@ It is up to date with its generator, carries the model's joints and limits, and 
 rigid body as the closed-form dynamics when an independent library (Pinocchio) reads it.
 """
 
+import importlib.util
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -13,7 +14,9 @@ import pinocchio
 import pytest
 import yaml
 
+from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.model.dynamics import Puma560
+from puma_fuzzy_ctc.model.hardware import Hardware, hardware_preset, parse_hardware_params
 from puma_fuzzy_ctc.model.limits import POSITION_LIMITS, TORQUE_LIMITS, VELOCITY_LIMITS
 from puma_fuzzy_ctc.model.params import PARAM_NAMES, load_parameter_set
 from puma_fuzzy_ctc.model.urdf import urdf_file, urdf_text
@@ -150,21 +153,103 @@ def test_pinocchio_inertia_matches_the_closed_form_but_for_i1_i3(pin_model, pose
           f'{coef[1]:.4f} C2^2 kg m^2 (residue {residue:.5f}), at most {max(rel11):.4f} of a11')
 
 
-def test_ros2_control_block_declares_effort_commands_and_position_velocity_states(tree):
+def test_ros2_control_block_declares_bounded_effort_commands_and_three_states(tree):
+    """Effort commands with min/max = -/+ the model's torque limits; an effort state too."""
     (block,) = tree.findall('ros2_control')
     assert block.get('type') == 'system'
     assert block.find('hardware/plugin').text == 'mock_components/GenericSystem'
     joints = block.findall('joint')
     assert [j.get('name') for j in joints] == list(DEFAULT_JOINTS)
-    for joint in joints:
-        assert [c.get('name') for c in joint.findall('command_interface')] == ['effort']
+    urdf_limits = {j.get('name'): float(j.find('limit').get('effort'))
+                   for j in tree.findall('joint') if j.find('limit') is not None}
+    for k, joint in enumerate(joints):
+        (command,) = joint.findall('command_interface')
+        assert command.get('name') == 'effort'
+        params = {p.get('name'): float(p.text) for p in command.findall('param')}
+        assert params == {'min': -TORQUE_LIMITS[k], 'max': TORQUE_LIMITS[k]}
+        assert params['max'] == urdf_limits[joint.get('name')]      # one table, two places
         states = [s.get('name') for s in joint.findall('state_interface')]
-        assert states == ['position', 'velocity']
+        # effort: without it joint_state_broadcaster publishes NaN effort
+        assert states == ['position', 'velocity', 'effort']
 
 
 def test_hardware_plugin_is_a_parameter_of_the_generator():
     root = ET.fromstring(urdf_text(hardware_plugin='my_driver/MyArmSystem'))
     assert root.find('ros2_control/hardware/plugin').text == 'my_driver/MyArmSystem'
+
+
+def _hardware_params(root):
+    return {p.get('name'): p.text for p in root.findall('ros2_control/hardware/param')}
+
+
+def test_topic_based_preset_names_its_plugin_and_topics():
+    hw = hardware_preset('topic_based', {'joint_states_topic': '/arm1/states'})
+    root = ET.fromstring(urdf_text(hardware=hw))
+    assert root.find('ros2_control/hardware/plugin').text == \
+        'topic_based_ros2_control/TopicBasedSystem'
+    assert _hardware_params(root) == {'joint_commands_topic': '/puma560/joint_commands',
+                                      'joint_states_topic': '/arm1/states'}
+    assert root.find('gazebo') is None
+
+
+def test_gazebo_preset_loads_gz_ros2_control_with_the_controllers_yaml():
+    hw = hardware_preset('gazebo', gazebo_parameters='/opt/share/ros2_controllers.yaml')
+    root = ET.fromstring(urdf_text(hardware=hw))
+    assert root.find('ros2_control/hardware/plugin').text == 'gz_ros2_control/GazeboSimSystem'
+    (plugin,) = root.findall('gazebo/plugin')
+    assert plugin.get('filename') == 'gz_ros2_control-system'
+    assert plugin.get('name') == 'gz_ros2_control::GazeboSimROS2ControlPlugin'
+    assert plugin.find('parameters').text == '/opt/share/ros2_controllers.yaml'
+    with pytest.raises(UserError, match='absolute path'):
+        hardware_preset('gazebo')           # gz would not find a relative YAML
+
+
+def test_a_drivers_plugin_gets_its_parameters():
+    hw = hardware_preset('acme_driver/Puma560System', parse_hardware_params(
+        ['robot_ip=192.168.0.2', 'port = 50001']))
+    root = ET.fromstring(urdf_text(hardware=hw))
+    assert root.find('ros2_control/hardware/plugin').text == 'acme_driver/Puma560System'
+    assert _hardware_params(root) == {'robot_ip': '192.168.0.2', 'port': '50001'}
+
+
+@pytest.mark.parametrize('items, match', [(['robot_ip'], 'NAME=VALUE'), (['=1'], 'NAME=VALUE'),
+                                          (['a=1', 'a=2'], 'twice')])
+def test_bad_hardware_parameters_are_one_line_errors(items, match):
+    with pytest.raises(UserError, match=match):
+        parse_hardware_params(items)
+
+
+@pytest.mark.parametrize('plugin, params', [('NoSlash', {}), ('a/<b>', {}),
+                                            ('a/B', {'x': 'say "hi"'})])
+def test_names_that_would_break_the_xml_or_pluginlib_are_refused(plugin, params):
+    with pytest.raises(UserError):
+        Hardware(plugin, params)
+
+
+def _make_urdf():
+    spec = importlib.util.spec_from_file_location('make_urdf', ROOT / 'scripts' / 'make_urdf.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_generator_command_line_writes_another_hardware_and_keeps_the_committed_file(
+        tmp_path, capsys):
+    out = tmp_path / 'puma560_topic.urdf'
+    script = _make_urdf()
+    assert script.main(['--hardware', 'topic_based', '--param',
+                        'joint_states_topic=/arm1/states', '--out', str(out)]) == 0
+    root = ET.parse(out).getroot()
+    assert _hardware_params(root)['joint_states_topic'] == '/arm1/states'
+    assert script.main(['--hardware', 'topic_based', '--param',
+                        'joint_states_topic=/arm1/states', '--out', str(out), '--check']) == 0
+    # without --out a non-mock hardware must not overwrite the committed mock description
+    capsys.readouterr()
+    assert script.main(['--hardware', 'topic_based']) == 1
+    err = capsys.readouterr().err
+    assert err.startswith('error: ') and err.count('\n') == 1 and '--out' in err
+    assert URDF.read_text() == urdf_text()
+    assert script.main(['--check']) == 0
 
 
 def test_controllers_yaml_runs_the_effort_controller_on_the_urdf_joints():
@@ -175,3 +260,21 @@ def test_controllers_yaml_runs_the_effort_controller_on_the_urdf_joints():
     assert cm[DEFAULT_EFFORT_CONTROLLER]['type'] == 'effort_controllers/JointGroupEffortController'
     assert data[DEFAULT_EFFORT_CONTROLLER]['ros__parameters']['joints'] == list(DEFAULT_JOINTS)
     assert data['joint_state_broadcaster']['ros__parameters']['joints'] == list(DEFAULT_JOINTS)
+
+
+def test_controllers_yaml_enforces_the_urdf_limits_and_broadcasts_every_state(tree):
+    """
+    The manager clamps commands to the URDF's limits; the broadcaster publishes effort.
+
+    Jazzy's controller manager defaults ``enforce_command_limits`` to false (the URDF's
+    min/max are then ignored). The broadcaster's ``interfaces`` must be the state
+    interfaces the URDF declares, effort included, or joint_states carries no (or NaN)
+    effort.
+    """
+    data = yaml.safe_load(config_path('ros2_controllers.yaml').read_text())
+    assert data['controller_manager']['ros__parameters']['enforce_command_limits'] is True
+    (block,) = tree.findall('ros2_control')
+    for joint in block.findall('joint'):
+        declared = [s.get('name') for s in joint.findall('state_interface')]
+        assert data['joint_state_broadcaster']['ros__parameters']['interfaces'] == declared
+    assert 'effort' in data['joint_state_broadcaster']['ros__parameters']['interfaces']
