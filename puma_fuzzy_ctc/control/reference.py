@@ -22,8 +22,8 @@ from puma_fuzzy_ctc.resources import config_path
 from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.model.arrays import joint_vector
 
-__all__ = ['Reference', 'step', 'ramp', 'Scenario', 'load_scenario', 'scenario_names',
-           'SCENARIO_KINDS']
+__all__ = ['Reference', 'step', 'ramp', 'anchored', 'Scenario', 'load_scenario',
+           'scenario_names', 'SCENARIO_KINDS']
 
 SCENARIO_KINDS = ('step', 'ramp')
 _ZERO3 = (0.0, 0.0, 0.0)
@@ -170,6 +170,35 @@ def ramp(start, rate, t_start=0.0, t_end=1.0):
                         f't_end={t_end}')
     end = start + rate * (t_end - t_start)
     return Reference([t_start, t_end], [start, end])
+
+
+def anchored(reference, q_measured):
+    """
+    Return ``reference`` started from the measured pose when its first knot is after t = 0.
+
+    joint_trajectory_controller's convention: a trajectory whose first point has
+    ``time_from_start`` > 0 starts from the current state, interpolated to that point. Here
+    the knot ``(0, q_measured)`` is put before the first one, so the reference moves
+    linearly from where the arm is to the first point; a reference starting at t = 0 is
+    returned as it is (it says where the arm must be from the start).
+
+    Parameters
+    ----------
+    reference : Reference
+        The trajectory as received.
+    q_measured : array_like, shape (3,)
+        The state's positions when the trajectory is taken up, rad (model angles).
+
+    Returns
+    -------
+    Reference
+
+    """
+    if reference.times[0] <= 0.0:
+        return reference
+    q = _vec3('measured position', q_measured)
+    return Reference(np.concatenate([[0.0], reference.times]),
+                     np.vstack([q, reference.positions]))
 
 
 @dataclass(frozen=True)
