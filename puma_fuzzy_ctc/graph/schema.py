@@ -353,6 +353,10 @@ class ReferenceConfig(SchemaConfig):
     rate: tuple = (0.5, -0.5, 0.5)
     t_start: float = 0.0
     t_end: float = 2.0
+    approach: bool = False
+    approach_acceleration: float = 1.0
+    joint_offsets: tuple = (0.0, 0.0, 0.0)
+    joint_signs: tuple = (1.0, 1.0, 1.0)
     executor: str = 'events'
 
     PARAMETERS: ClassVar[tuple] = (
@@ -372,6 +376,10 @@ class ReferenceConfig(SchemaConfig):
                   high=100.0, read_only=True),
         ParamSpec('t_start', 0.0, 'ramp start, s', low=0.0, high=1e6, read_only=True),
         ParamSpec('t_end', 2.0, 'ramp end, s', low=0.0, high=1e6, read_only=True),
+        ParamSpec('approach', False, 'from the first joint_states to the scenario target '
+                  '(control/approach.py)', read_only=True),
+        ParamSpec('approach_acceleration', 1.0, 'rad/s^2', low=0.01, high=100.0, read_only=True),
+        ControllerConfig.spec('joint_offsets'), ControllerConfig.spec('joint_signs'),
         _EXECUTOR,
     )
 

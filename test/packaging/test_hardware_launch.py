@@ -3,7 +3,10 @@ launch/puma560_hardware.launch.py, checked statically (``launch`` is not install
 
 It must parse, name only files that setup.py installs, start our nodes under their own
 executables and names with parameters our schema (or the recorder) declares, and spawn the
-controllers that config/ros2_controllers.yaml defines.
+controllers that config/ros2_controllers.yaml defines. Its default params file is the
+hardware profile config/puma560_hardware.yaml: a valid params file in which nothing moves
+until a person activates the controller, the reference is an approach, and the
+controller's threads run below the controller manager's realtime priority.
 """
 
 import ast
@@ -13,12 +16,17 @@ from pathlib import Path
 import yaml
 
 from puma_fuzzy_ctc.control.laws import MODES
+from puma_fuzzy_ctc.graph.params_file import check_params_file
 from puma_fuzzy_ctc.graph.schema import ControllerConfig, ReferenceConfig
 
 ROOT = Path(__file__).resolve().parents[2]
 LAUNCH = ROOT / 'launch' / 'puma560_hardware.launch.py'
 PKG = 'puma_fuzzy_ctc'
 OUR_NODES = {'controller', 'reference', 'recorder'}
+#: ros2_control_node's default SCHED_FIFO priority of its update thread (kSchedPriority in
+#: controller_manager's ros2_control_node.cpp, Jazzy), used when ``thread_priority`` is unset
+CM_DEFAULT_PRIORITY = 50
+RCLPY_PARAMETERS = {'use_sim_time'}
 ROS_NODES = {('controller_manager', 'ros2_control_node'), ('controller_manager', 'spawner'),
              ('robot_state_publisher', 'robot_state_publisher')}
 
@@ -173,6 +181,7 @@ def test_our_node_parameters_are_declared():
     known = {'controller': {p.name for p in ControllerConfig.PARAMETERS},
              'reference': {p.name for p in ReferenceConfig.PARAMETERS},
              'recorder': _declared_parameters('recorder')}
+    known = {k: v | RCLPY_PARAMETERS for k, v in known.items()}
     for exe, node in nodes.items():
         keys = _dict_keys(node['kw']['parameters'])
         assert keys <= known[exe], f'{exe}: unknown parameters {sorted(keys - known[exe])}'
@@ -187,7 +196,8 @@ def test_launch_arguments_match_the_schema_and_the_controllers_yaml():
     assert _value(args['effort_controller'][0], consts) == \
         ControllerConfig.spec('effort_controller').default
     controllers = yaml.safe_load((ROOT / 'config' / consts['CONTROLLERS_FILE']).read_text())
-    defined = set(controllers['controller_manager']['ros__parameters']) - {'update_rate'}
+    defined = {name for name, value in controllers['controller_manager']['ros__parameters'].items()
+               if isinstance(value, dict)}     # controllers; the rest are the manager's own
     assert {consts['BROADCASTER'], consts['EFFORT_CONTROLLER']} == defined
 
 
@@ -209,13 +219,99 @@ def test_spawners_activate_the_broadcaster_and_the_effort_controller():
     assert sorted(spawned) == sorted([consts['BROADCASTER'], '<effort>'])
 
 
-def test_controller_manager_gets_the_controllers_and_the_description_topic():
+def test_controller_manager_gets_the_controllers_and_no_dead_remap():
+    """Since controller_manager 4.6 a ``~/robot_description`` remap does nothing."""
     tree = _tree()
     nodes = _nodes(tree, _constants(tree))
     (cm,) = [n for n in nodes if n['executable'] == 'ros2_control_node']
     text = ast.unparse(cm['kw']['parameters'])
     assert "LaunchConfiguration('controllers_file')" in text
-    assert ast.literal_eval(cm['kw']['remappings']) == [('~/robot_description',
-                                                         'robot_description')]
+    assert 'remappings' not in cm['kw']
     (rsp,) = [n for n in nodes if n['executable'] == 'robot_state_publisher']
     assert _dict_keys(rsp['kw']['parameters']) == {'robot_description'}
+
+
+def _assignment(tree, name):
+    (node,) = [n.value for n in ast.walk(tree) if isinstance(n, ast.Assign)
+               and isinstance(n.targets[0], ast.Name) and n.targets[0].id == name]
+    return node
+
+
+def test_every_node_gets_use_sim_time_from_the_launch_argument():
+    tree = _tree()
+    consts = _constants(tree)
+    args = _launch_args(tree, consts)
+    assert _value(args['use_sim_time'][0], consts) == 'false'
+    assert tuple(args['use_sim_time'][1]) == ('true', 'false')
+    sim_time = _assignment(tree, 'sim_time')
+    assert [ast.literal_eval(k) for k in sim_time.keys] == ['use_sim_time']
+    assert "LaunchConfiguration('use_sim_time')" in ast.unparse(sim_time.values[0])
+    assert 'value_type=bool' in ast.unparse(sim_time.values[0])
+    nodes = _nodes(tree, consts)
+    assert len(nodes) == 7
+    for node in nodes:
+        elements = node['kw']['parameters'].elts
+        assert any(isinstance(e, ast.Name) and e.id == 'sim_time' for e in elements), \
+            node['name']
+
+
+def test_every_node_is_inside_the_namespace_group():
+    """One GroupAction pushes the ``namespace`` argument, and it holds all the nodes."""
+    tree = _tree()
+    consts = _constants(tree)
+    assert _value(_launch_args(tree, consts)['namespace'][0], consts) == ''
+    (group,) = _calls(tree, 'GroupAction')
+    (actions,) = group.args
+    first, rest = actions.elts[0], actions.elts[1:]
+    assert getattr(first.func, 'id', None) == 'PushROSNamespace'
+    assert ast.unparse(first.args[0]) == "LaunchConfiguration('namespace')"
+    assert [type(e).__name__ for e in rest] == ['Starred']
+    assert rest[0].value.func.id == '_nodes'
+    (nodes_fn,) = [f for f in tree.body if isinstance(f, ast.FunctionDef) and f.name == '_nodes']
+    assert len(_calls(nodes_fn, 'Node')) == len(_calls(tree, 'Node'))     # no node outside
+
+
+def _profile():
+    return yaml.safe_load((ROOT / 'config' / _constants(_tree())['PARAMS_FILE']).read_text())
+
+
+def _section(data, node):
+    (key,) = [k for k in data if k.split('/')[-1] == node]
+    return data[key]['ros__parameters']
+
+
+def test_the_default_params_file_is_the_hardware_profile_and_valid():
+    consts = _constants(_tree())
+    assert consts['PARAMS_FILE'] == 'puma560_hardware.yaml'
+    check_params_file(ROOT / 'config' / consts['PARAMS_FILE'])   # names our nodes declare
+    assert 'plant' not in {k.split('/')[-1] for k in _profile()}    # the hardware is the plant
+
+
+def test_hardware_profile_starts_nothing_moving():
+    """The controller waits for a person's lifecycle transitions; the reference approaches."""
+    data = _profile()
+    controller = _section(data, 'controller')
+    assert controller['autostart'] is False
+    ControllerConfig.spec('autostart').check(controller['autostart'])
+    reference = _section(data, 'reference')
+    assert reference['approach'] is True
+    assert 0 < reference['approach_acceleration'] <= 2.0     # a gentle approach (docs/ros.md)
+
+
+def test_hardware_profile_runs_the_controller_below_the_controller_manager():
+    """
+    Our controller's FIFO priority is below the manager's update loop, or off its CPUs.
+
+    ros2_control_node's update thread runs at ``thread_priority`` (default 50) from the
+    controllers YAML; a controller at the same priority would not be preempted by it.
+    """
+    controller = _section(_profile(), 'controller')
+    cm = yaml.safe_load((ROOT / 'config' / 'ros2_controllers.yaml').read_text())
+    cm = cm['controller_manager']['ros__parameters']
+    cm_priority = cm.get('thread_priority', CM_DEFAULT_PRIORITY)
+    ours = controller['thread_priority']
+    cm_cpus = cm.get('cpu_affinity', [])
+    cm_cpus = {cm_cpus} if isinstance(cm_cpus, int) else set(cm_cpus)
+    our_cpus = set(controller['cpu_affinity'])
+    pinned_apart = bool(cm_cpus) and bool(our_cpus) and not (cm_cpus & our_cpus)
+    assert 0 < ours < cm_priority or pinned_apart, (ours, cm_priority, cm_cpus, our_cpus)

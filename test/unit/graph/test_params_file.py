@@ -25,7 +25,8 @@ def _refused(path):
     return text
 
 
-@pytest.mark.parametrize('name', ['puma_fuzzy_ctc.yaml', 'ros2_controllers.yaml'])
+@pytest.mark.parametrize('name', ['puma_fuzzy_ctc.yaml', 'ros2_controllers.yaml',
+                                  'puma560_hardware.yaml'])
 def test_the_package_params_files_pass(name):
     check_params_file(config_path(name))  # ros2_controllers.yaml: other programs' nodes
 
