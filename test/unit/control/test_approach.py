@@ -166,3 +166,39 @@ def test_anchored_refuses_a_bad_measured_pose():
         anchored(ref, (0.1, 0.2))
     with pytest.raises(UserError):
         anchored(ref, (0.1, float('nan'), 0.2))
+
+
+# --- the approach in closed loop, offline (issue 20 item 2's bar, before the ROS test) ------
+
+@pytest.mark.parametrize('mode', ['pd', 'flc', 'lyapunov'])
+def test_closed_loop_approach_meets_the_bar_where_the_step_does_not(mode):
+    """
+    From (0.5, -0.8, 0.4) rad: |tau - G(q)| <= 25 % of each limit, speeds <= half the limits.
+
+    The closed-form plant (simulation/simulate.py, the plant node's drive) with the mode's
+    default gains; G(q) of the plant's own pose from the dynamics model. The target is
+    reached within 2 % of the move by the planned time + 1 s. The same loop on a step
+    from rest at t = 0 breaks the torque bar (the contrast that makes the test mean
+    something): measured 0.89-1.0 of joint 1's limit.
+    """
+    from puma_fuzzy_ctc.control.reference import Scenario, step
+    from puma_fuzzy_ctc.model.dynamics import Puma560
+    from puma_fuzzy_ctc.model.limits import TORQUE_LIMITS
+    from puma_fuzzy_ctc.simulation.simulate import simulate
+
+    q0, target = np.array(CASES[0][0]), np.array(CASES[0][1])
+    plan = plan_approach(q0, target)
+    arm = Puma560()
+
+    def run(reference, duration):
+        res = simulate(Scenario('approach', 'step', {}, reference, q0, duration), mode=mode)
+        q, qd, tau = (np.asarray(x).reshape(-1, 3) for x in (res.q, res.qd, res.tau))
+        g = np.array([arm.gravity(x) for x in q[:len(tau)]])
+        return q, qd, np.abs(tau - g) / np.array(TORQUE_LIMITS)
+
+    q, qd, load = run(plan, plan.times[-1] + 1.0)
+    assert load.max() <= 0.25, load.max(axis=0)
+    assert np.all(np.abs(qd) <= HALF), np.abs(qd).max(axis=0)
+    assert np.all(np.abs(q[-1] - target) <= 0.02 * np.abs(target - q0))
+    _, _, step_load = run(step(q0, target), 1.0)
+    assert step_load.max() > 0.25
