@@ -82,3 +82,94 @@ def test_reference_plans_from_the_first_state_and_leaves_the_start_to_the_contro
         assert len(got) == n
     finally:
         peer.close()
+
+
+# --- issue 20 item 2's bar, against real processes ---------------------------------------
+
+CONFIGURE, ACTIVATE = 1, 3          # lifecycle_msgs/Transition ids
+STAND = (0.5, -0.8, 0.4)            # where the arm stands when the stack comes up, rad
+# Plant parameters of the run. The plant's command_timeout is raised to 0.5 s so that its
+# drive applies the last command the way ros2_control's forward effort controller does
+# (held, not replaced by the drive's brake-and-hold after 20 ms: a late answer on a busy
+# host must not count against the controller).
+# TODO(issue 20 item 4): run the plant in its forward-effort-controller mode once it exists.
+PLANT_PARAMS = ('clock:=realtime', f'initial_position:={list(STAND)}',
+                'command_timeout:=0.5')
+
+
+def test_activated_by_hand_the_controller_approaches_from_where_the_arm_stands(
+        tmp_path, domain_id, procs, monkeypatch):
+    """
+    The arm stands at (0.5, -0.8, 0.4) rad; a person configures and activates the controller.
+
+    From the first state the controller answers (its command names that state) to the
+    planned time + 1 s, judged by the recorded states' own stamps (a bag: every state,
+    not a sample of them): |tau - G(q)| within 25 % of each joint's torque limit (tau: the
+    plant's effort, the torque applied over the tick), no joint faster than half its speed
+    limit, and at the end every joint within 2 % of its move from the target. Before the
+    activation the controller sends nothing.
+    """
+    from trajectory_msgs.msg import JointTrajectory
+
+    from puma_fuzzy_ctc.bags import read_run
+    from puma_fuzzy_ctc.graph.launcher import stop_process
+    from puma_fuzzy_ctc.model.dynamics import Puma560
+    from puma_fuzzy_ctc.model.limits import TORQUE_LIMITS
+    from puma_fuzzy_ctc.nodes.qos import trajectory_qos
+
+    bag = tmp_path / 'bag'
+    procs.append(start_node('plant', domain_id, tmp_path, *PLANT_PARAMS))
+    procs.append(start_node('reference', domain_id, tmp_path, 'approach:=true',
+                            'scenario:=step'))
+    procs.append(start_node('controller', domain_id, tmp_path, 'autostart:=false',
+                            'mode:=lyapunov'))
+    recorder = start_node('recorder', domain_id, tmp_path, f'output:={bag}')
+    procs.append(recorder)
+    peer = Peer(domain_id, monkeypatch)
+    plans = []
+    peer.node.create_subscription(JointTrajectory, 'reference/trajectory', plans.append,
+                                  trajectory_qos())
+    cmds = peer.commands['effort_controller/commands']
+    try:
+        peer.wait_for(lambda: plans, 120, procs, 'the approach planned from the first state')
+        peer.wait_for(lambda: 'recorder' in {i.node_name for i in peer.node.
+                                             get_subscriptions_info_by_topic('/joint_states')},
+                      60, procs, 'the recorder subscribed')
+        assert peer.state_of('controller') == 'unconfigured'
+        peer.spin(0.5)
+        assert not cmds                                    # nothing moves by itself
+        assert peer.transition('controller', CONFIGURE)
+        assert peer.state_of('controller') == 'inactive'
+        peer.spin(0.5)
+        assert not cmds
+        assert peer.transition('controller', ACTIVATE)
+        peer.wait_for(lambda: cmds, 30, procs, 'a command after the activation')
+        t0 = cmds[0][2]                                    # the state it answered
+        assert t0 is not None
+        duration = plans[-1].points[-1].time_from_start
+        end = t0 + duration.sec * 1_000_000_000 + duration.nanosec + 1_000_000_000
+        peer.wait_for(lambda: peer.states and peer.states[-1][1] >= end + 200_000_000, 60,
+                      procs, 'states up to the planned time + 1 s')
+    finally:
+        peer.close()
+    stop_process(recorder, grace=10.0, term_wait=3.0)
+    run = read_run(bag)
+    assert run.reference.times[0] > 0.0                  # the approach, first point after 0
+    planned = run.reference.times[-1]
+    window = (run.stamp >= t0) & (run.stamp <= end)
+    assert window.sum() > 0.9 * (planned + 1.0) * 1000, window.sum()   # states on 1 ms
+    q, qd, tau = run.q[window], run.qd[window], run.effort[window]
+    arm = Puma560()
+    load = np.abs(tau - np.array([arm.gravity(x) for x in q])) / np.array(TORQUE_LIMITS)
+    assert load.max() <= 0.25, load.max(axis=0)
+    assert np.all(np.abs(qd) <= 0.5 * np.array(VELOCITY_LIMITS)), np.abs(qd).max(axis=0)
+    target = _target()
+    move = np.abs(target - np.array(STAND))
+    assert np.all(np.abs(q[-1] - target) <= 0.02 * move), (q[-1], target)
+    # the arm stood where it was put until the controller answered
+    assert_allclose(run.q[run.stamp <= t0][-1], STAND, atol=1e-3)
+    print(f'\napproach after activation: {window.sum()} states over '
+          f'{(run.stamp[window][-1] - t0) * 1e-9:.3f} s (planned {planned:.3f} s + 1 s); '
+          f'max |tau - G| / limit {np.round(load.max(axis=0), 4).tolist()}; '
+          f'max |qd| / limit {np.round(np.abs(qd).max(axis=0) / VELOCITY_LIMITS, 4).tolist()}; '
+          f'final |q - target| / move {np.round(np.abs(q[-1] - target) / move, 5).tolist()}')
