@@ -5,34 +5,23 @@ The node waits for a ``joint_states`` message, plans from that pose (driver angl
 the model's with ``joint_signs``) to the scenario's target, and publishes the plan without
 its first knot, latched. Oracles: the pose the test published, mapped by hand; the step
 scenario's target read from config/scenarios.yaml; half of model/limits.py's speed limits.
-Domain ids 141-160 (the other ROS test files use 1-140 and 161-230); bounded waits; every
+Domain ids: this module's row of test/ros/harness.py's DOMAINS; bounded waits; every
 process stopped at the end.
 """
 
-import itertools
-import os
-
 import numpy as np
 from numpy.testing import assert_allclose
-import pytest
 import yaml
 
-from _peer import Peer, start_node
+from harness import Probe, start_node
 from puma_fuzzy_ctc.control.reference import anchored
 from puma_fuzzy_ctc.model.limits import VELOCITY_LIMITS
 from puma_fuzzy_ctc.resources import config_path
 
-_IDS = itertools.count()
 JOINTS = ['joint_1', 'joint_2', 'joint_3']
 # where the arm stands, in the driver's angles; joint 1 counts the other way (sign -1)
 DRIVER_POSE = (-0.5, -0.8, 0.4)
 MODEL_POSE = np.array([0.5, -0.8, 0.4])
-
-
-@pytest.fixture
-def domain_id():
-    """Return a domain id in 141..160, distinct for each test of this session."""
-    return 141 + (os.getpid() * 3 + next(_IDS)) % 20
 
 
 def _target():
@@ -47,14 +36,15 @@ def test_reference_plans_from_the_first_state_and_leaves_the_start_to_the_contro
     from puma_fuzzy_ctc.nodes.convert import trajectory_to_reference
     from puma_fuzzy_ctc.nodes.qos import trajectory_qos
 
-    procs.append(start_node('reference', domain_id, tmp_path, 'approach:=true',
-                            'scenario:=step', 'joint_signs:=[-1.0, 1.0, 1.0]'))
-    peer = Peer(domain_id, monkeypatch)
+    procs.append(start_node('reference', domain_id, tmp_path,
+                            {'approach': True, 'scenario': 'step',
+                             'joint_signs': [-1.0, 1.0, 1.0]}))
+    peer = Probe(domain_id, monkeypatch)
     got = []
     peer.node.create_subscription(JointTrajectory, 'reference/trajectory', got.append,
                                   trajectory_qos())
     try:
-        peer.wait_for(lambda: peer.state_pub.get_subscription_count() >= 1, 30, procs,
+        peer.wait_for(lambda: peer.state_pub.get_subscription_count() >= 1, 60, procs,
                       'the reference node subscribed to joint_states')
         peer.spin(0.5)
         assert not got                   # nothing is published before a state came
@@ -93,8 +83,7 @@ STAND = (0.5, -0.8, 0.4)            # where the arm stands when the stack comes 
 # (held, not replaced by the drive's brake-and-hold after 20 ms: a late answer on a busy
 # host must not count against the controller).
 # TODO(issue 20 item 4): run the plant in its forward-effort-controller mode once it exists.
-PLANT_PARAMS = ('clock:=realtime', f'initial_position:={list(STAND)}',
-                'command_timeout:=0.5')
+PLANT_PARAMS = {'clock': 'realtime', 'initial_position': list(STAND), 'command_timeout': 0.5}
 
 
 def test_activated_by_hand_the_controller_approaches_from_where_the_arm_stands(
@@ -118,18 +107,18 @@ def test_activated_by_hand_the_controller_approaches_from_where_the_arm_stands(
     from puma_fuzzy_ctc.nodes.qos import trajectory_qos
 
     bag = tmp_path / 'bag'
-    procs.append(start_node('plant', domain_id, tmp_path, *PLANT_PARAMS))
-    procs.append(start_node('reference', domain_id, tmp_path, 'approach:=true',
-                            'scenario:=step'))
-    procs.append(start_node('controller', domain_id, tmp_path, 'autostart:=false',
-                            'mode:=lyapunov'))
-    recorder = start_node('recorder', domain_id, tmp_path, f'output:={bag}')
+    procs.append(start_node('plant', domain_id, tmp_path, PLANT_PARAMS))
+    procs.append(start_node('reference', domain_id, tmp_path,
+                            {'approach': True, 'scenario': 'step'}))
+    procs.append(start_node('controller', domain_id, tmp_path,
+                            {'autostart': False, 'mode': 'lyapunov'}))
+    recorder = start_node('recorder', domain_id, tmp_path, {'output': str(bag)})
     procs.append(recorder)
-    peer = Peer(domain_id, monkeypatch)
+    peer = Probe(domain_id, monkeypatch, plant_states_only=True)
     plans = []
     peer.node.create_subscription(JointTrajectory, 'reference/trajectory', plans.append,
                                   trajectory_qos())
-    cmds = peer.commands['effort_controller/commands']
+    cmds = peer.commands
     try:
         peer.wait_for(lambda: plans, 120, procs, 'the approach planned from the first state')
         peer.wait_for(lambda: 'recorder' in {i.node_name for i in peer.node.
@@ -144,11 +133,11 @@ def test_activated_by_hand_the_controller_approaches_from_where_the_arm_stands(
         assert not cmds
         assert peer.transition('controller', ACTIVATE)
         peer.wait_for(lambda: cmds, 30, procs, 'a command after the activation')
-        t0 = cmds[0][2]                                    # the state it answered
+        t0 = cmds[0].stamp                                 # the state it answered
         assert t0 is not None
         duration = plans[-1].points[-1].time_from_start
         end = t0 + duration.sec * 1_000_000_000 + duration.nanosec + 1_000_000_000
-        peer.wait_for(lambda: peer.states and peer.states[-1][1] >= end + 200_000_000, 60,
+        peer.wait_for(lambda: peer.states and peer.states[-1].stamp >= end + 200_000_000, 60,
                       procs, 'states up to the planned time + 1 s')
     finally:
         peer.close()
