@@ -10,8 +10,10 @@ made here, without ROS, so that it can be tested in process:
 2. the **joint map** both ways (`puma_fuzzy_ctc.control.joint_map`): driver angles to the
    model's on the way in (in the gate), model torques to the driver's signs on the way out;
 3. the **reference**: sampled at the state's stamp; a trajectory stamped zero starts at
-   the first state it is used for. Without one, the state is kept (``pending``) and
-   answered once a trajectory comes (``without_reference``);
+   the first state it is used for, and one whose first point is after t = 0 starts from
+   that state's pose (joint_trajectory_controller's convention,
+   `puma_fuzzy_ctc.control.reference.anchored`). Without one, the state is kept
+   (``pending``) and answered once a trajectory comes (``without_reference``);
 4. the **law** (`puma_fuzzy_ctc.control.laws.ComputedTorqueController`);
 5. **resend**: a refused state is answered with the last good command (unchanged, naming
    its own state) while the last good state is younger than ``timeout_ns`` and the
@@ -30,6 +32,7 @@ stamps), ``mono`` the monotonic clock of the timeout.
 
 from puma_fuzzy_ctc.control.gate import REASONS, StateGate
 from puma_fuzzy_ctc.control.laws import NonFiniteTorque
+from puma_fuzzy_ctc.control.reference import anchored
 
 __all__ = ['ControlStep', 'SEND', 'RESEND', 'COUNTS']
 
@@ -81,6 +84,7 @@ class ControlStep:
         self.timeout_ns, self.hold_period_ns = int(timeout_ns), int(hold_period_ns)
         self.n = dict.fromkeys(COUNTS, 0)
         self.reference = self.start_ns = self.pending = None
+        self._anchor = False       # the reference is still to be started from a state
         self.tau = self.r = self.rd = None
         self.restart()
 
@@ -95,6 +99,7 @@ class ControlStep:
     def set_reference(self, reference, start_ns):
         """Use ``reference`` from ``start_ns`` (0 or None: the next state); return the pending."""
         self.reference, self.start_ns = reference, (start_ns or None)
+        self._anchor = True
         pending, self.pending = self.pending, None
         return pending
 
@@ -131,6 +136,8 @@ class ControlStep:
             return None, None
         if self.start_ns is None:
             self.start_ns = stamp
+        if self._anchor:  # a first point after t = 0 starts from this state (anchored)
+            self.reference, self._anchor = anchored(self.reference, gate.q), False
         r, rd, rdd = self.reference.at((stamp - self.start_ns) * 1e-9)
         try:
             tau = self.law.compute(gate.q, gate.qd, r, rd, rdd)
