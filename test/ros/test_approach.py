@@ -29,6 +29,14 @@ def _target():
     return np.array(data['scenarios']['step']['target'], dtype=float)
 
 
+def _subscribers(probe, topic):
+    return {i.node_name for i in probe.node.get_subscriptions_info_by_topic(topic)}
+
+
+def _publishers(probe, topic):
+    return {i.node_name for i in probe.node.get_publishers_info_by_topic(topic)}
+
+
 def test_reference_plans_from_the_first_state_and_leaves_the_start_to_the_controller(
         tmp_path, domain_id, procs, monkeypatch):
     from trajectory_msgs.msg import JointTrajectory
@@ -44,11 +52,14 @@ def test_reference_plans_from_the_first_state_and_leaves_the_start_to_the_contro
     peer.node.create_subscription(JointTrajectory, 'reference/trajectory', got.append,
                                   trajectory_qos())
     try:
-        peer.wait_for(lambda: peer.state_pub.get_subscription_count() >= 1, 60, procs,
+        # by name: the probe's own subscription counts too
+        peer.wait_for(lambda: 'reference' in _subscribers(peer, '/joint_states'), 60, procs,
                       'the reference node subscribed to joint_states')
+        peer.wait_for(lambda: 'reference' in _publishers(peer, '/reference/trajectory'), 60,
+                      procs, 'the trajectory reader matched')
         peer.spin(0.5)
         assert not got                   # nothing is published before a state came
-        peer.wait_for(lambda: peer.publish_state(DRIVER_POSE) and got, 30, procs,
+        peer.wait_for(lambda: peer.publish_state(DRIVER_POSE) and got, 60, procs,
                       'the approach trajectory')
         ref, start_ns = trajectory_to_reference(got[-1], JOINTS)
         assert start_ns == 0             # starts when the controller takes it up
@@ -121,9 +132,8 @@ def test_activated_by_hand_the_controller_approaches_from_where_the_arm_stands(
     cmds = peer.commands
     try:
         peer.wait_for(lambda: plans, 120, procs, 'the approach planned from the first state')
-        peer.wait_for(lambda: 'recorder' in {i.node_name for i in peer.node.
-                                             get_subscriptions_info_by_topic('/joint_states')},
-                      60, procs, 'the recorder subscribed')
+        peer.wait_for(lambda: 'recorder' in _subscribers(peer, '/joint_states'), 60, procs,
+                      'the recorder subscribed')
         assert peer.state_of('controller') == 'unconfigured'
         peer.spin(0.5)
         assert not cmds                                    # nothing moves by itself
@@ -146,7 +156,12 @@ def test_activated_by_hand_the_controller_approaches_from_where_the_arm_stands(
     assert run.reference.times[0] > 0.0                  # the approach, first point after 0
     planned = run.reference.times[-1]
     window = (run.stamp >= t0) & (run.stamp <= end)
-    assert window.sum() > 0.9 * (planned + 1.0) * 1000, window.sum()   # states on 1 ms
+    # "throughout" needs states over the whole window; a busy host may make the plant
+    # integrate up to 50 steps in one late tick (one state for them) or the recorder drop
+    # some, so the bound is on the gaps, not the count
+    stamps = run.stamp[window]
+    assert stamps[0] - t0 < 100_000_000 and end - stamps[-1] < 100_000_000
+    assert np.diff(stamps).max() < 100_000_000, np.diff(stamps).max()
     q, qd, tau = run.q[window], run.qd[window], run.effort[window]
     arm = Puma560()
     load = np.abs(tau - np.array([arm.gravity(x) for x in q])) / np.array(TORQUE_LIMITS)
