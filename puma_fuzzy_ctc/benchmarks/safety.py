@@ -100,7 +100,7 @@ def _cycles(graph, cycles):
 def run(args):
     """Run the safety deadlines benchmark; return machine, figures and settings."""
     from puma_fuzzy_ctc.benchmarks.load import cpu_times, steal_share
-    from puma_fuzzy_ctc.benchmarks.machine import machine_info as machine_details
+    from puma_fuzzy_ctc.machine import machine_details
     from puma_fuzzy_ctc.wire import PLANT_STATUS
     cycles = int(getattr(args, 'repeat', None) or 7) * 3
     domain_id = 150 + os.getpid() % 50
