@@ -93,7 +93,11 @@ STAND = (0.5, -0.8, 0.4)            # where the arm stands when the stack comes 
 # drive applies the last command the way ros2_control's forward effort controller does
 # (held, not replaced by the drive's brake-and-hold after 20 ms: a late answer on a busy
 # host must not count against the controller).
-# TODO(issue 20 item 4): run the plant in its forward-effort-controller mode once it exists.
+# TODO(issue 20 item 4): run the plant with command_semantics forward once it is in main.
+# That mode applies zero effort until the first command (helper loopcore's design), so the
+# arm cannot stand at STAND while the controller is inactive: a real drive is braked until
+# enabled. The forward variant needs the plant to hold (brake) until its first command, or
+# the probe to hold the arm (G(q) + PD on each state) until the controller's first answer.
 PLANT_PARAMS = {'clock': 'realtime', 'initial_position': list(STAND), 'command_timeout': 0.5}
 
 
