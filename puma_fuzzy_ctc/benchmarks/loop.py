@@ -41,15 +41,15 @@ minutes (docs/benchmarks.md, fourth round).
 Also ``python -m puma_fuzzy_ctc.benchmarks.loop [--duration S] [--out MD]``.
 """
 
-import argparse
 import math
 import os
 import sys
 import tempfile
 from pathlib import Path
+from types import SimpleNamespace
 
 from puma_fuzzy_ctc.benchmarks.load import Background, cpu_times, steal_share
-from puma_fuzzy_ctc.benchmarks.loop_report import markdown
+from puma_fuzzy_ctc.benchmarks.loop_report import main, markdown
 from puma_fuzzy_ctc.machine import machine_details
 from puma_fuzzy_ctc.wire import CONTROLLER_STATUS, PLANT_STATUS
 
@@ -239,54 +239,63 @@ def target_met(value, target, sense):
     return value >= target if sense == 'min' else value <= target
 
 
-def run(args):
-    """Run the loop benchmark; return machine, figures, targets, ratios and every run."""
+def _settings(args):
+    """The run's settings from ``args`` (argparse or any object with those attributes)."""
     duration = float(getattr(args, 'duration', None) or 30.0)
-    pair_s = float(getattr(args, 'pair_duration', None) or min(duration, 10.0))
-    lock_s = float(getattr(args, 'lockstep_duration', None) or min(duration, 5.0))
-    load_n = int(getattr(args, 'load', 0) or 0)
-    spin_n = int(getattr(args, 'idle_spin', 0) or 0)
-    priority = int(getattr(args, 'priority', 50))
-    echo = bool(getattr(args, 'echo', False))
-    _FOXGLOVE_PORT[0] = getattr(args, 'foxglove', None)
-    info = machine_details()
-    pair_dom = 150 + os.getpid() % 80
-    runs = {}
-    with tempfile.TemporaryDirectory(prefix='bench_loop_') as tmp:
-        # each graph run between two runs of its pair (the ratios take their mean), so a
-        # host that speeds up or slows down meanwhile moves both sides alike; the graph
-        # runs take domain None: run_graph probes for a free one
-        runs['pair'] = _pair(pair_s, pair_dom)
-        runs['realtime_no_priority'] = _realtime(tmp, duration, None, 0, 'normal', echo)
-        runs['pair_after'] = _pair(pair_s, pair_dom)
-        if priority > 0:  # the floor of the default run: the pair under the same FIFO
-            runs['pair_fifo'] = _pair(pair_s, pair_dom, priority)
-        runs['realtime_default'] = _realtime(tmp, duration, None, priority, 'default', echo)
-        if priority > 0:
-            runs['pair_fifo_after'] = _pair(pair_s, pair_dom, priority)
-        # lockstep's floor: the answers through a callback, normal scheduling (as lockstep)
-        runs['pair_callback'] = _pair(pair_s, pair_dom, 0, 'callback')
-        runs['lockstep'] = _lockstep(tmp, lock_s, None)
-        runs['pair_callback_after'] = _pair(pair_s, pair_dom, 0, 'callback')
-        if load_n:
-            with Background(load_n):
-                runs['pair_loaded'] = _pair(pair_s, pair_dom)
-                runs['realtime_default_loaded'] = _realtime(
-                    tmp, duration, None, priority, 'default_loaded', echo)
-                runs['realtime_no_priority_loaded'] = _realtime(
-                    tmp, duration, None, 0, 'normal_loaded', echo)
-        if spin_n:
-            with Background(spin_n, idle=True):
-                if priority > 0:
-                    runs['pair_fifo_idle_spin'] = _pair(pair_s, pair_dom, priority)
-                runs['realtime_default_idle_spin'] = _realtime(
-                    tmp, duration, None, priority, 'default_idle_spin', echo)
-        shares = list(getattr(args, 'burst_load', None) or [])
-        if shares:
-            from puma_fuzzy_ctc.benchmarks.burst import burst_runs
-            runs.update(burst_runs(
-                shares, lambda: _pair(pair_s, pair_dom, priority),
-                lambda tag: _realtime(tmp, duration, None, priority, tag, echo)))
+    return SimpleNamespace(
+        duration=duration,
+        pair_s=float(getattr(args, 'pair_duration', None) or min(duration, 10.0)),
+        lock_s=float(getattr(args, 'lockstep_duration', None) or min(duration, 5.0)),
+        load_n=int(getattr(args, 'load', 0) or 0),
+        spin_n=int(getattr(args, 'idle_spin', 0) or 0),
+        priority=int(getattr(args, 'priority', 50)),
+        echo=bool(getattr(args, 'echo', False)),
+        shares=list(getattr(args, 'burst_load', None) or []),
+        pair_dom=150 + os.getpid() % 80)
+
+
+def _quiet_runs(tmp, s, runs):
+    """The gated runs, each graph run between two runs of its pair (the ratios' mean)."""
+    # a host that speeds up or slows down meanwhile moves both sides alike; the graph
+    # runs take domain None: run_graph probes for a free one
+    runs['pair'] = _pair(s.pair_s, s.pair_dom)
+    runs['realtime_no_priority'] = _realtime(tmp, s.duration, None, 0, 'normal', s.echo)
+    runs['pair_after'] = _pair(s.pair_s, s.pair_dom)
+    if s.priority > 0:  # the floor of the default run: the pair under the same FIFO
+        runs['pair_fifo'] = _pair(s.pair_s, s.pair_dom, s.priority)
+    runs['realtime_default'] = _realtime(tmp, s.duration, None, s.priority, 'default',
+                                         s.echo)
+    if s.priority > 0:
+        runs['pair_fifo_after'] = _pair(s.pair_s, s.pair_dom, s.priority)
+    # lockstep's floor: the answers through a callback, normal scheduling (as lockstep)
+    runs['pair_callback'] = _pair(s.pair_s, s.pair_dom, 0, 'callback')
+    runs['lockstep'] = _lockstep(tmp, s.lock_s, None)
+    runs['pair_callback_after'] = _pair(s.pair_s, s.pair_dom, 0, 'callback')
+
+
+def _loaded_runs(tmp, s, runs):
+    """The reported runs beside busy loops, SCHED_IDLE loops and burst loads."""
+    if s.load_n:
+        with Background(s.load_n):
+            runs['pair_loaded'] = _pair(s.pair_s, s.pair_dom)
+            runs['realtime_default_loaded'] = _realtime(
+                tmp, s.duration, None, s.priority, 'default_loaded', s.echo)
+            runs['realtime_no_priority_loaded'] = _realtime(
+                tmp, s.duration, None, 0, 'normal_loaded', s.echo)
+    if s.spin_n:
+        with Background(s.spin_n, idle=True):
+            if s.priority > 0:
+                runs['pair_fifo_idle_spin'] = _pair(s.pair_s, s.pair_dom, s.priority)
+            runs['realtime_default_idle_spin'] = _realtime(
+                tmp, s.duration, None, s.priority, 'default_idle_spin', s.echo)
+    if s.shares:
+        from puma_fuzzy_ctc.benchmarks.burst import burst_runs
+        runs.update(burst_runs(
+            s.shares, lambda: _pair(s.pair_s, s.pair_dom, s.priority),
+            lambda tag: _realtime(tmp, s.duration, None, s.priority, tag, s.echo)))
+
+
+def _all_ratios(runs, s):
     pair = bracket(runs['pair'], runs['pair_after'])
     callback = bracket(runs['pair_callback'], runs['pair_callback_after'])
     fifo = (bracket(runs['pair_fifo'], runs['pair_fifo_after']) if 'pair_fifo' in runs
@@ -295,15 +304,13 @@ def run(args):
                                callback)}
     ratios['quiet_default_priority'] = _ratios(fifo, runs['realtime_default'],
                                                runs['lockstep'], callback)
-    if load_n:
+    if s.load_n:
         ratios['loaded'] = _ratios(runs['pair_loaded'], runs['realtime_no_priority_loaded'],
                                    runs['lockstep'], callback)
-    figures = dict(runs['realtime_default'])
-    figures.update(ratios['quiet'])
-    degradation = {}
-    if shares:
-        from puma_fuzzy_ctc.benchmarks.burst import degradation as _degradation
-        degradation = _degradation(runs, shares)
+    return ratios
+
+
+def _targets(figures, ratios, degradation):
     targets = {}
     for key, (target, unit, sense) in TARGETS.items():
         value = figures[key]
@@ -318,72 +325,36 @@ def run(args):
     for tag, d in degradation.items():
         targets[f'missed_share_{tag}'] = {'value': d['missed_run'], 'target': d['bound'],
                                           'unit': 'points', 'sense': 'max', 'met': d['met']}
-    return {'machine': info, 'figures': figures, 'targets': targets, 'ratios': ratios,
+    return targets
+
+
+def run(args):
+    """Run the loop benchmark; return machine, figures, targets, ratios and every run."""
+    s = _settings(args)
+    _FOXGLOVE_PORT[0] = getattr(args, 'foxglove', None)
+    info = machine_details()
+    runs = {}
+    with tempfile.TemporaryDirectory(prefix='bench_loop_') as tmp:
+        _quiet_runs(tmp, s, runs)
+        _loaded_runs(tmp, s, runs)
+    ratios = _all_ratios(runs, s)
+    figures = dict(runs['realtime_default'])
+    figures.update(ratios['quiet'])
+    degradation = {}
+    if s.shares:
+        from puma_fuzzy_ctc.benchmarks.burst import degradation as _degradation
+        degradation = _degradation(runs, s.shares)
+    return {'machine': info, 'figures': figures,
+            'targets': _targets(figures, ratios, degradation), 'ratios': ratios,
             'runs': runs, 'degradation': degradation,
-            'settings': {'realtime_duration_s': duration, 'pair_duration_s': pair_s,
-                         'lockstep_duration_s': lock_s, 'background_load_processes': load_n,
-                         'idle_spin_processes': spin_n, 'burst_load_shares': shares,
-                         'thread_priority_default_run': priority, 'mode': 'lyapunov',
+            'settings': {'realtime_duration_s': s.duration, 'pair_duration_s': s.pair_s,
+                         'lockstep_duration_s': s.lock_s,
+                         'background_load_processes': s.load_n,
+                         'idle_spin_processes': s.spin_n, 'burst_load_shares': s.shares,
+                         'thread_priority_default_run': s.priority, 'mode': 'lyapunov',
                          'scenario_realtime': 'ramp', 'scenario_lockstep': 'step',
-                         'recorder': True, 'echo': echo, 'loadavg_1min_at_end': _load(),
+                         'recorder': True, 'echo': s.echo, 'loadavg_1min_at_end': _load(),
                          'foxglove_view_port': _FOXGLOVE_PORT[0]}}
-
-
-def main(argv=None):
-    """``python -m puma_fuzzy_ctc.benchmarks.loop``: print (and optionally write) figures."""
-    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
-    parser.add_argument('--duration', type=float, default=30.0,
-                        help='each realtime run, simulated s (default 30)')
-    parser.add_argument('--pair-duration', type=float, default=10.0,
-                        help='the bare pair, s (default 10)')
-    parser.add_argument('--lockstep-duration', type=float, default=5.0,
-                        help='the lockstep run, simulated s (default 5)')
-    parser.add_argument('--load', type=int, default=0,
-                        help='also run with this many busy-looping processes (default 0)')
-    parser.add_argument('--idle-spin', type=int, default=0,
-                        help='also run the default run and the FIFO pair with this many '
-                             'SCHED_IDLE busy loops (default 0)')
-    parser.add_argument('--burst-load', type=float, nargs='*', default=[], metavar='SHARE',
-                        help='also run the FIFO pair and the default run under a burst load '
-                             'taking SHARE %% of every CPU (puma-fuzzy-ctc load), each share '
-                             'given')
-    parser.add_argument('--priority', type=int, default=50,
-                        help="thread_priority of the default run (default 50, the nodes')")
-    parser.add_argument('--echo', action='store_true',
-                        help='run the echo node beside the controller (the plant then has a '
-                             'reader and a subscription more)')
-    parser.add_argument('--foxglove', type=int, nargs='?', const=8765, default=None,
-                        metavar='PORT',
-                        help='every realtime run with the live view (foxglove_view) on PORT '
-                             '(default 8765) and a viewer subscribed to all its channels')
-    parser.add_argument('--out', default='', help='write the Markdown tables here')
-    parser.add_argument('--json', default='', help='write every figure as JSON here')
-    args = parser.parse_args(argv)
-    for flag, value in (('--load', args.load), ('--idle-spin', args.idle_spin)):
-        if not 0 <= value <= 64:
-            parser.error(f'{flag} must be within 0..64 processes; got {value}')
-    for share in args.burst_load:
-        if not 0 <= share <= 95:
-            parser.error(f'--burst-load must be within 0..95 %; got {share:g}')
-    if not 0 <= args.priority <= 99:
-        parser.error(f'--priority must be within 0..99 (SCHED_FIFO); got {args.priority}')
-    from puma_fuzzy_ctc.errors import UserError
-    from puma_fuzzy_ctc.graph.processes import check_output_file
-    for flag, path in (('--out', args.out), ('--json', args.json)):
-        if path:
-            try:  # before the runs, not after them
-                check_output_file(path, flag)
-            except UserError as exc:
-                parser.error(str(exc))
-    res = run(args)
-    text = markdown(res)
-    print(text)
-    if args.out:
-        Path(args.out).write_text(text)
-    if args.json:
-        import json
-        Path(args.json).write_text(json.dumps(res, indent=1, default=str))
-    return 0
 
 
 if __name__ == '__main__':

@@ -1,6 +1,14 @@
-"""The loop benchmark's report: its figures as Markdown tables (for docs/benchmarks.md)."""
+"""
+The loop benchmark's report and command line.
 
-__all__ = ['markdown']
+`markdown` renders its figures as tables (for docs/benchmarks.md); `main` is
+``python -m puma_fuzzy_ctc.benchmarks.loop``.
+"""
+
+import argparse
+from pathlib import Path
+
+__all__ = ['markdown', 'main']
 
 
 def _cell(value):
@@ -69,3 +77,62 @@ def _unit(key):
     if key.endswith(('_p50', '_p99', '_max')):
         return 'ms'
     return ''
+
+
+def main(argv=None):
+    """``python -m puma_fuzzy_ctc.benchmarks.loop``: print (and optionally write) figures."""
+    from puma_fuzzy_ctc.benchmarks import loop
+    parser = argparse.ArgumentParser(description=loop.__doc__.strip().split('\n')[0])
+    parser.add_argument('--duration', type=float, default=30.0,
+                        help='each realtime run, simulated s (default 30)')
+    parser.add_argument('--pair-duration', type=float, default=10.0,
+                        help='the bare pair, s (default 10)')
+    parser.add_argument('--lockstep-duration', type=float, default=5.0,
+                        help='the lockstep run, simulated s (default 5)')
+    parser.add_argument('--load', type=int, default=0,
+                        help='also run with this many busy-looping processes (default 0)')
+    parser.add_argument('--idle-spin', type=int, default=0,
+                        help='also run the default run and the FIFO pair with this many '
+                             'SCHED_IDLE busy loops (default 0)')
+    parser.add_argument('--burst-load', type=float, nargs='*', default=[], metavar='SHARE',
+                        help='also run the FIFO pair and the default run under a burst load '
+                             'taking SHARE %% of every CPU (puma-fuzzy-ctc load), each share '
+                             'given')
+    parser.add_argument('--priority', type=int, default=50,
+                        help="thread_priority of the default run (default 50, the nodes')")
+    parser.add_argument('--echo', action='store_true',
+                        help='run the echo node beside the controller (the plant then has a '
+                             'reader and a subscription more)')
+    parser.add_argument('--foxglove', type=int, nargs='?', const=8765, default=None,
+                        metavar='PORT',
+                        help='every realtime run with the live view (foxglove_view) on PORT '
+                             '(default 8765) and a viewer subscribed to all its channels')
+    parser.add_argument('--out', default='', help='write the Markdown tables here')
+    parser.add_argument('--json', default='', help='write every figure as JSON here')
+    args = parser.parse_args(argv)
+    for flag, value in (('--load', args.load), ('--idle-spin', args.idle_spin)):
+        if not 0 <= value <= 64:
+            parser.error(f'{flag} must be within 0..64 processes; got {value}')
+    for share in args.burst_load:
+        if not 0 <= share <= 95:
+            parser.error(f'--burst-load must be within 0..95 %; got {share:g}')
+    if not 0 <= args.priority <= 99:
+        parser.error(f'--priority must be within 0..99 (SCHED_FIFO); got {args.priority}')
+    from puma_fuzzy_ctc.errors import UserError
+    from puma_fuzzy_ctc.graph.processes import check_output_file
+    for flag, path in (('--out', args.out), ('--json', args.json)):
+        if path:
+            try:  # before the runs, not after them
+                check_output_file(path, flag)
+            except UserError as exc:
+                parser.error(str(exc))
+    from puma_fuzzy_ctc.benchmarks.loop import run
+    res = run(args)
+    text = markdown(res)
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text)
+    if args.json:
+        import json
+        Path(args.json).write_text(json.dumps(res, indent=1, default=str))
+    return 0
