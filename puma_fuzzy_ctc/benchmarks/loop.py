@@ -240,7 +240,7 @@ def target_met(value, target, sense):
 
 
 def _settings(args):
-    """The run's settings from ``args`` (argparse or any object with those attributes)."""
+    """Return the run's settings from ``args`` (argparse, or any object with them)."""
     duration = float(getattr(args, 'duration', None) or 30.0)
     return SimpleNamespace(
         duration=duration,
@@ -255,7 +255,7 @@ def _settings(args):
 
 
 def _quiet_runs(tmp, s, runs):
-    """The gated runs, each graph run between two runs of its pair (the ratios' mean)."""
+    """Run the gated runs, each graph run between two runs of its pair (the ratios' mean)."""
     # a host that speeds up or slows down meanwhile moves both sides alike; the graph
     # runs take domain None: run_graph probes for a free one
     runs['pair'] = _pair(s.pair_s, s.pair_dom)
@@ -274,7 +274,7 @@ def _quiet_runs(tmp, s, runs):
 
 
 def _loaded_runs(tmp, s, runs):
-    """The reported runs beside busy loops, SCHED_IDLE loops and burst loads."""
+    """Run the reported runs beside busy loops, SCHED_IDLE loops and burst loads."""
     if s.load_n:
         with Background(s.load_n):
             runs['pair_loaded'] = _pair(s.pair_s, s.pair_dom)
