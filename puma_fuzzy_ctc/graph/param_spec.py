@@ -148,6 +148,12 @@ class SchemaConfig:
 
     PARAMETERS: ClassVar[tuple] = ()
 
+    def check_needs(self, name, value, other, needed):
+        """Refuse parameter ``name`` = ``value`` unless parameter ``other`` is ``needed``."""
+        if getattr(self, name) == value and getattr(self, other) != needed:
+            raise UserError(f'parameter {name!r} {value} needs {other} {needed}; got '
+                            f'{getattr(self, other)!r}')
+
     @classmethod
     def spec(cls, name):
         """Return the `ParamSpec` called ``name``."""

@@ -31,9 +31,7 @@ __all__ = ['ParamSpec', 'PlantConfig', 'ControllerConfig', 'ReferenceConfig', 'C
            'EXECUTORS', 'POSITION_LIMITS']
 
 CLOCKS = ('realtime', 'lockstep')
-COMMAND_SEMANTICS = ('drive', 'forward')   # the plant's (docs/ros.md, "The forward plant")
 EXECUTORS = ('events', 'single_threaded')
-
 
 _JOINTS = ParamSpec('joints', DEFAULT_JOINTS, 'joint names, in the order of the command '
                     'array', length=3, read_only=True)
@@ -119,10 +117,9 @@ class PlantConfig(SchemaConfig):
         ParamSpec('lockstep_timeout', 1.0, 'lockstep: wall time (s) to wait for the command '
                   'of the last state before stepping with the safe reaction', low=1e-3,
                   high=60.0),
-        ParamSpec('command_semantics', 'drive', 'drive: the safe reaction after '
-                  'command_timeout; forward: ros2_control\'s effort controller (the last '
-                  'command for ever, no brake; realtime only; docs/ros.md)',
-                  choices=COMMAND_SEMANTICS, read_only=True),
+        ParamSpec('command_semantics', 'drive', 'drive: the safe reaction; forward: ros2_control'
+                  '\'s effort controller (docs/ros.md)', choices=('drive', 'forward'),
+                  read_only=True),
         ParamSpec('pause_states', False, 'test hook: no joint_states while the arm moves'),
         ParamSpec('torque_limits', tuple(TORQUE_LIMITS), 'the drive\'s torque limits, N m: '
                   'any command (or hold) beyond them is clamped, counted as clamped_commands',
@@ -170,9 +167,7 @@ class PlantConfig(SchemaConfig):
     def _validate_more(self):
         check_joints(self.joints)
         check_ros_name(self.effort_controller)
-        if self.command_semantics == 'forward' and self.clock != 'realtime':
-            raise UserError(f'parameter \'command_semantics\' forward needs clock realtime '
-                            f'(ros2_control runs on its own clock); got {self.clock!r}')
+        self.check_needs('command_semantics', 'forward', 'clock', 'realtime')  # ros2_control
         if self.command_timeout < self.dt:
             raise UserError(f'parameter \'command_timeout\' must be at least one tick '
                             f'(1/rate_hz = {self.dt:g} s); got {self.command_timeout!r}')
@@ -270,8 +265,7 @@ class ControllerConfig(SchemaConfig):
                   'commands the gravity hold G(q) of the last good state (checked every '
                   '5 ms); until then a rejected state is answered with the last good command',
                   low=0.02, high=10.0),
-        ParamSpec('hold_rate_hz', 20.0, 'while stale, the gravity hold is repeated at this '
-                  'rate, Hz', low=10.0, high=200.0),
+        ParamSpec('hold_rate_hz', 20.0, 'stale: the hold repeated at, Hz', low=10.0, high=200.0),
         ParamSpec('max_state_age', 0.5, 'a state whose stamp is further than this (s) from '
                   'the controller\'s clock, in the past or the future, is rejected',
                   low=1e-3, high=3600.0),
@@ -359,6 +353,10 @@ class ReferenceConfig(SchemaConfig):
     rate: tuple = (0.5, -0.5, 0.5)
     t_start: float = 0.0
     t_end: float = 2.0
+    approach: bool = False
+    approach_acceleration: float = 1.0
+    joint_offsets: tuple = (0.0, 0.0, 0.0)
+    joint_signs: tuple = (1.0, 1.0, 1.0)
     executor: str = 'events'
 
     PARAMETERS: ClassVar[tuple] = (
@@ -378,6 +376,10 @@ class ReferenceConfig(SchemaConfig):
                   high=100.0, read_only=True),
         ParamSpec('t_start', 0.0, 'ramp start, s', low=0.0, high=1e6, read_only=True),
         ParamSpec('t_end', 2.0, 'ramp end, s', low=0.0, high=1e6, read_only=True),
+        ParamSpec('approach', False, 'from the first joint_states to the scenario target '
+                  '(control/approach.py)', read_only=True),
+        ParamSpec('approach_acceleration', 1.0, 'rad/s^2', low=0.01, high=100.0, read_only=True),
+        ControllerConfig.spec('joint_offsets'), ControllerConfig.spec('joint_signs'),
         _EXECUTOR,
     )
 
