@@ -19,7 +19,7 @@
     </visual>
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0"/>
+      <mass value="13.0"/>
       <inertia ixx="0.17" ixy="0" ixz="0" iyy="0.17" iyz="0" izz="0.34"/>
     </inertial>
   </link>

@@ -24,9 +24,12 @@ with two changes, both explained in docs/urdf.md:
   and normal to the waist axis, so this adds exactly 1/2 * 0.01 * q1'^2 to link 3's kinetic
   energy and removes the same from link 1's; the dynamics of the three joints are unchanged.
 
-Link 1's mass is 0 as listed (Armstrong et al. did not measure it; its centre of mass is on
-the waist axis, where it enters neither A(q) nor G(q)); its Ixx and Iyy are placeholders
-that keep its tensor valid (only Izz enters). The motor inertias Im1..Im6 are not link
+Armstrong et al. did not measure link 1's mass (``mdl_puma560akb.m`` lists 0). Physics
+engines refuse a moving body without mass (MuJoCo: "mass and inertia of moving bodies must
+be larger than mjMINVAL"), so link 1 gets `LINK1_MASS` (our choice) with its centre of mass
+on the waist axis (frame 1's origin): a mass on the axis of the only joint that moves it,
+which is vertical, enters neither A(q) nor G(q). Its Ixx and Iyy are placeholders that keep
+its tensor valid (only Izz enters). The motor inertias Im1..Im6 are not link
 properties and cannot be written in URDF (a rigid-body library adds them as ``armature``).
 The base link is the mounting surface, 0.672 m below the shoulder (Corke's Robotics Toolbox
 for Python, ``models.DH.Puma560``); the height changes neither A(q) nor G(q).
@@ -38,8 +41,8 @@ from pathlib import Path
 from puma_fuzzy_ctc.model.limits import POSITION_LIMITS, TORQUE_LIMITS, VELOCITY_LIMITS
 from puma_fuzzy_ctc.wire import DEFAULT_JOINTS
 
-__all__ = ['ROBOT_NAME', 'JOINTS', 'LINKS', 'BASE_HEIGHT', 'DEFAULT_HARDWARE_PLUGIN',
-           'urdf_text', 'urdf_file', 'write_urdf']
+__all__ = ['ROBOT_NAME', 'JOINTS', 'LINKS', 'LINK1_MASS', 'BASE_HEIGHT',
+           'DEFAULT_HARDWARE_PLUGIN', 'urdf_text', 'urdf_file', 'write_urdf']
 
 ROBOT_NAME = 'puma560'
 #: Names of the actuated joints (the wire contract's joint names).
@@ -50,12 +53,17 @@ BASE_HEIGHT = 0.672
 DEFAULT_HARDWARE_PLUGIN = 'mock_components/GenericSystem'
 
 _HALF_PI = math.pi / 2.0
+#: Link 1's mass, kg (our choice: not measured by Armstrong et al.; any positive value on
+#: the waist axis leaves A(q) and G(q) unchanged). 13 kg is of the order of the waist
+#: casting's, so that a physics engine's contact or base-reaction figures are not absurd.
+LINK1_MASS = 13.0
 
 #: One row per link 1..6: modified-DH ``(alpha_{i-1}, a_{i-1}, d_i)`` (rad, m, m), mass (kg),
 #: centre of mass in link frame i (m), principal moments about the centre of mass along the
 #: link frame's axes ``(Ixx, Iyy, Izz)`` (kg m^2), and simple visual geometry.
 LINKS = (
-    dict(dh=(0.0, 0.0, 0.0), mass=0.0, com=(0.0, 0.0, 0.0), inertia=(0.17, 0.17, 0.34),
+    dict(dh=(0.0, 0.0, 0.0), mass=LINK1_MASS, com=(0.0, 0.0, 0.0),
+         inertia=(0.17, 0.17, 0.34),
          visual=('cylinder', 0.09, 0.20, (0.0, 0.0, -0.10), (0.0, 0.0, 0.0))),
     dict(dh=(-_HALF_PI, 0.0, 0.2435), mass=17.4, com=(0.068, 0.006, -0.016),
          inertia=(0.13, 0.524, 0.539),

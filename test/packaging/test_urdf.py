@@ -175,3 +175,30 @@ def test_controllers_yaml_runs_the_effort_controller_on_the_urdf_joints():
     assert cm[DEFAULT_EFFORT_CONTROLLER]['type'] == 'effort_controllers/JointGroupEffortController'
     assert data[DEFAULT_EFFORT_CONTROLLER]['ros__parameters']['joints'] == list(DEFAULT_JOINTS)
     assert data['joint_state_broadcaster']['ros__parameters']['joints'] == list(DEFAULT_JOINTS)
+
+
+def test_link_1_mass_is_positive_on_the_waist_axis_and_changes_neither_a_nor_g(tree, poses):
+    """
+    Link 1's mass (there for physics engines) leaves A(q) and G(q) where they were.
+
+    Oracle: Pinocchio on the shipped URDF against Pinocchio on the same text with link 1's
+    mass set back to 0. A mass at a point of the (vertical) waist axis has no lever arm for
+    gravity and no distance from the only axis that moves it, so both must agree to
+    rounding (1e-12).
+    """
+    link1 = [link for link in tree.findall('link') if link.get('name') == 'link_1'][0]
+    inertial = link1.find('inertial')
+    assert float(inertial.find('mass').get('value')) > 0
+    assert inertial.find('origin').get('xyz') == '0 0 0'    # frame 1's origin: on joint 1
+    massless = ET.fromstring(urdf_text())
+    for link in massless.findall('link'):
+        if link.get('name') == 'link_1':
+            link.find('inertial/mass').set('value', '0')
+    models = [pinocchio.buildModelFromXML(text) for text in
+              (URDF.read_text(), ET.tostring(massless, encoding='unicode'))]
+    datas = [m.createData() for m in models]
+    for q in poses[:50]:
+        g = [pinocchio.computeGeneralizedGravity(m, d, q) for m, d in zip(models, datas)]
+        a = [pinocchio.crba(m, d, q) for m, d in zip(models, datas)]
+        np.testing.assert_allclose(g[0], g[1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.triu(a[0]), np.triu(a[1]), rtol=0, atol=1e-12)
