@@ -10,7 +10,8 @@ same torque clamp, hard stops and safe reaction as the node. In order, a tick:
    never integrates a non-finite torque);
 2. clamps every joint's torque to the drive's limits (counted as ``clamped``);
 3. integrates the rigid-body dynamics over the tick with the torque held, ``substeps``
-   classical RK4 steps, then applies the **hard stops**: a joint past a stop is put back
+   classical RK4 steps (joint friction, when the drive has any, inside the derivative),
+   then applies the **hard stops**: a joint past a stop is put back
    on it and its velocity into the stop zeroed (an inelastic mechanical stop; motion away
    from the stop is free). Like the torque, the stops act at the tick's resolution, so the
    contact does not depend on ``substeps``. A tick that ends with a joint at a stop counts
@@ -26,6 +27,16 @@ PD hold about the latched pose. The defaults `HOLD_KP`, `HOLD_KD` put the hold's
 frequency near 10 rad/s on every joint (docs/drive.md); the latch is released by the next
 applied command. Measured (docs/reliability.md): an arm moving at about 1.9 rad/s whose
 commands stop stays within 0.13 rad of where it was and comes to rest.
+
+What a real arm adds (all zero by default; docs/drive.md, config/puma560_real_arm.yaml):
+**joint friction** ``F_j = B_j q'_j + Tc_j tanh(q'_j / COULOMB_EPS)`` with ``Tc_j`` the
+Coulomb torque for the sign of ``q'_j`` (``coulomb_pos``, ``coulomb_neg``; the smoothing is
+ours, so that RK4 stays accurate at 1 ms) opposing the motor torque, and a **command
+delay** of whole ticks (the drive applies the command it received ``delay`` ticks earlier
+and holds until it has one; `delayed_command`). The sensor's effects (noise,
+quantisation) are `puma_fuzzy_ctc.simulation.sensor`'s; the engine that integrates
+(closed form here, MuJoCo in `puma_fuzzy_ctc.simulation.mujoco_engine`) is the only
+thing that differs between plants.
 """
 
 from dataclasses import dataclass
@@ -36,11 +47,11 @@ import numpy as np
 from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.model import dynamics as dyn
 from puma_fuzzy_ctc.model.limits import POSITION_LIMITS, TORQUE_LIMITS
-from puma_fuzzy_ctc.model.params import N_PARAMS, as_param_array
 
-__all__ = ['Drive', 'Plant', 'drive_tick', 'drive_torque', 'drive_integrate', 'DEFAULT_DT',
+__all__ = ['Drive', 'drive_tick', 'drive_torque', 'drive_integrate',
+           'delayed_command', 'apply_stops', 'friction_torque', 'DEFAULT_DT',
            'DEFAULT_SUBSTEPS', 'DIVERGENCE_LIMITS', 'HOLD_KP', 'HOLD_KD', 'EVENTS', 'N_DRIVE',
-           'N_STATE']
+           'N_STATE', 'COULOMB_EPS', 'MAX_DELAY']
 
 DEFAULT_DT = 1e-3
 #: RK4 steps per 1 ms tick, for the offline simulation and the plant node alike. Measured
@@ -57,13 +68,19 @@ HOLD_KP = (400.0, 700.0, 120.0)
 HOLD_KD = (80.0, 140.0, 24.0)
 #: Event counters of a drive, in this order (an int64 array of length 4).
 EVENTS = ('clamped', 'stop_hits', 'holds', 'nonfinite')
-#: Length of a drive record: torque limits, lower stops, upper stops, hold Kp, hold Kd.
-N_DRIVE = 15
+#: Length of a drive record: torque limits, lower stops, upper stops, hold Kp, hold Kd,
+#: viscous friction, Coulomb friction for q' > 0 and for q' < 0.
+N_DRIVE = 24
+#: Velocity scale of the smoothed Coulomb friction, rad/s (ours): below it the friction
+#: torque grows linearly, so the derivative stays smooth enough for RK4 at 1 ms.
+COULOMB_EPS = 0.01
+#: Longest command delay a drive accepts, ticks.
+MAX_DELAY = 100
 #: Length of a drive state: q, q', the latched hold pose (NaN: no hold latched).
 N_STATE = 9
 
 _CLAMPED, _STOP_HITS, _HOLDS, _NONFINITE = 0, 1, 2, 3
-_TAU, _LO, _HI, _KP, _KD = 0, 3, 6, 9, 12
+_TAU, _LO, _HI, _KP, _KD, _B, _CP, _CN = 0, 3, 6, 9, 12, 15, 18, 21
 
 _jit = numba.njit(cache=True, nogil=True)
 #: The tick's parts are inlined into their callers (numba IR inlining): as separate calls
@@ -97,6 +114,13 @@ class Drive:
         Safe reaction's stiffness about the latched pose, N m/rad (>= 0).
     hold_kd : 3 floats
         Safe reaction's velocity damping, N m s/rad (>= 0).
+    viscous : 3 floats
+        Viscous joint friction B, N m s/rad (>= 0; default none).
+    coulomb_pos, coulomb_neg : 3 floats
+        Coulomb friction torque while the joint turns forwards / backwards, N m (>= 0, a
+        magnitude; it opposes the motion; default none).
+    delay : int
+        Ticks between a command's arrival and its application (0..`MAX_DELAY`).
 
     """
 
@@ -105,6 +129,10 @@ class Drive:
     position_upper: tuple = tuple(hi for _, hi in POSITION_LIMITS)
     hold_kp: tuple = HOLD_KP
     hold_kd: tuple = HOLD_KD
+    viscous: tuple = (0.0, 0.0, 0.0)
+    coulomb_pos: tuple = (0.0, 0.0, 0.0)
+    coulomb_neg: tuple = (0.0, 0.0, 0.0)
+    delay: int = 0
 
     def __post_init__(self):
         """Check and normalise every field (one-line `UserError` naming the field)."""
@@ -112,7 +140,11 @@ class Drive:
         set_(self, 'torque_limits', _triple('torque_limits', self.torque_limits))
         set_(self, 'position_lower', _triple('position_lower', self.position_lower, False))
         set_(self, 'position_upper', _triple('position_upper', self.position_upper, False))
-        for name in ('hold_kp', 'hold_kd'):
+        if not (isinstance(self.delay, (int, np.integer)) and 0 <= self.delay <= MAX_DELAY):
+            raise UserError(f'drive delay must be a whole number of ticks in 0..{MAX_DELAY}; '
+                            f'got {self.delay!r}')
+        set_(self, 'delay', int(self.delay))
+        for name in ('hold_kp', 'hold_kd', 'viscous', 'coulomb_pos', 'coulomb_neg'):
             value = _triple(name, getattr(self, name), False)
             if not all(0.0 <= x < float('inf') for x in value):
                 raise UserError(f'drive {name} must be finite and >= 0; got {value!r}')
@@ -138,34 +170,62 @@ class Drive:
                             f'{list(zip(self.position_lower, self.position_upper))} rad; start '
                             'within them')
 
+    @property
+    def has_friction(self):
+        """Whether any joint has friction."""
+        return any(self.viscous + self.coulomb_pos + self.coulomb_neg)
+
     def as_array(self):
         """Return the record the compiled kernels take, shape (`N_DRIVE`,)."""
         return np.array(self.torque_limits + self.position_lower + self.position_upper
-                        + self.hold_kp + self.hold_kd, dtype=float)
+                        + self.hold_kp + self.hold_kd + self.viscous + self.coulomb_pos
+                        + self.coulomb_neg, dtype=float)
 
     def to_dict(self):
         """Return the settings as plain lists, for a run's settings record."""
-        return {'torque_limits': list(self.torque_limits),
-                'position_lower': list(self.position_lower),
-                'position_upper': list(self.position_upper),
-                'hold_kp': list(self.hold_kp), 'hold_kd': list(self.hold_kd)}
+        out = {'torque_limits': list(self.torque_limits),
+               'position_lower': list(self.position_lower),
+               'position_upper': list(self.position_upper),
+               'hold_kp': list(self.hold_kp), 'hold_kd': list(self.hold_kd),
+               'viscous': list(self.viscous), 'coulomb_pos': list(self.coulomb_pos),
+               'coulomb_neg': list(self.coulomb_neg), 'delay': self.delay}
+        if self.has_friction:
+            out['coulomb_eps'] = COULOMB_EPS
+        return out
 
 
 # --- compiled kernels --------------------------------------------------------------------
 
 @_jit
-def _rk4_step(q1, q2, q3, v1, v2, v3, t1, t2, t3, p, h):
+def friction_torque(v, d, j):
+    """Friction torque of joint ``j`` at velocity ``v`` (viscous + smoothed Coulomb), N m."""
+    tc = d[_CP + j] if v > 0.0 else d[_CN + j]
+    return d[_B + j] * v + tc * np.tanh(v / COULOMB_EPS)
+
+
+@_inline
+def _accel(q1, q2, q3, v1, v2, v3, t1, t2, t3, p, d, fr):
+    """Return q'' under torque t minus the drive's friction (``fr``: whether it has any)."""
+    if fr:
+        t1 = t1 - friction_torque(v1, d, 0)
+        t2 = t2 - friction_torque(v2, d, 1)
+        t3 = t3 - friction_torque(v3, d, 2)
+    return dyn.forward_terms(q1, q2, q3, v1, v2, v3, t1, t2, t3, p)
+
+
+@_jit
+def _rk4_step(q1, q2, q3, v1, v2, v3, t1, t2, t3, p, d, fr, h):
     """One classical RK4 step of length ``h`` with the torque held; returns (q, q') 6-tuple."""
-    a1, a2, a3 = dyn.forward_terms(q1, q2, q3, v1, v2, v3, t1, t2, t3, p)
+    a1, a2, a3 = _accel(q1, q2, q3, v1, v2, v3, t1, t2, t3, p, d, fr)
     bv1, bv2, bv3 = v1 + 0.5 * h * a1, v2 + 0.5 * h * a2, v3 + 0.5 * h * a3
-    b1, b2, b3 = dyn.forward_terms(q1 + 0.5 * h * v1, q2 + 0.5 * h * v2, q3 + 0.5 * h * v3,
-                                   bv1, bv2, bv3, t1, t2, t3, p)
+    b1, b2, b3 = _accel(q1 + 0.5 * h * v1, q2 + 0.5 * h * v2, q3 + 0.5 * h * v3,
+                        bv1, bv2, bv3, t1, t2, t3, p, d, fr)
     cv1, cv2, cv3 = v1 + 0.5 * h * b1, v2 + 0.5 * h * b2, v3 + 0.5 * h * b3
-    c1, c2, c3 = dyn.forward_terms(q1 + 0.5 * h * bv1, q2 + 0.5 * h * bv2,
-                                   q3 + 0.5 * h * bv3, cv1, cv2, cv3, t1, t2, t3, p)
+    c1, c2, c3 = _accel(q1 + 0.5 * h * bv1, q2 + 0.5 * h * bv2, q3 + 0.5 * h * bv3,
+                        cv1, cv2, cv3, t1, t2, t3, p, d, fr)
     dv1, dv2, dv3 = v1 + h * c1, v2 + h * c2, v3 + h * c3
-    d1, d2, d3 = dyn.forward_terms(q1 + h * cv1, q2 + h * cv2, q3 + h * cv3,
-                                   dv1, dv2, dv3, t1, t2, t3, p)
+    d1, d2, d3 = _accel(q1 + h * cv1, q2 + h * cv2, q3 + h * cv3,
+                        dv1, dv2, dv3, t1, t2, t3, p, d, fr)
     return (q1 + h / 6.0 * (v1 + 2.0 * bv1 + 2.0 * cv1 + dv1),
             q2 + h / 6.0 * (v2 + 2.0 * bv2 + 2.0 * cv2 + dv2),
             q3 + h / 6.0 * (v3 + 2.0 * bv3 + 2.0 * cv3 + dv3),
@@ -234,8 +294,22 @@ def drive_integrate(x, applied, p, d, dt, substeps, x_new, events):
     h = dt / substeps
     q1, q2, q3, v1, v2, v3 = x[0], x[1], x[2], x[3], x[4], x[5]
     t1, t2, t3 = applied[0], applied[1], applied[2]
+    fr = False
+    for i in range(_B, N_DRIVE):
+        fr = fr or d[i] != 0.0
     for _ in range(substeps):
-        q1, q2, q3, v1, v2, v3 = _rk4_step(q1, q2, q3, v1, v2, v3, t1, t2, t3, p, h)
+        q1, q2, q3, v1, v2, v3 = _rk4_step(q1, q2, q3, v1, v2, v3, t1, t2, t3, p, d, fr, h)
+    return apply_stops(x, q1, q2, q3, v1, v2, v3, d, x_new, events)
+
+
+@_jit
+def apply_stops(x, q1, q2, q3, v1, v2, v3, d, x_new, events):
+    """
+    Put the integrated state (q1..v3) through the hard stops into ``x_new``.
+
+    Shared by both engines: the latch is copied from ``x``; returns whether the new state
+    is within `DIVERGENCE_LIMITS` (as `drive_tick`).
+    """
     q1, v1, s1 = _stop(q1, v1, d[_LO], d[_HI])
     q2, v2, s2 = _stop(q2, v2, d[_LO + 1], d[_HI + 1])
     q3, v3, s3 = _stop(q3, v3, d[_LO + 2], d[_HI + 2])
@@ -264,7 +338,7 @@ def drive_tick(x, tau, hold, p, d, dt, substeps, x_new, applied, events):
         True: apply the safe reaction (command loss).
     p : ndarray, shape (34,)
         The plant's parameters.
-    d : ndarray, shape (15,)
+    d : ndarray, shape (24,)
         `Drive.as_array` record.
     dt : float
         Tick length, s.
@@ -288,125 +362,27 @@ def drive_tick(x, tau, hold, p, d, dt, substeps, x_new, applied, events):
     return drive_integrate(x, applied, p, d, dt, substeps, x_new, events)
 
 
-# --- the single-arm stepper --------------------------------------------------------------
-
-class Plant:
+@_jit
+def delayed_command(queue, k, tau, delay, out):
     """
-    A single simulated arm behind its drive, stepped tick by tick (the plant node's core).
+    Push the command of tick ``k`` into the drive's queue; return whether one is due.
 
-    Parameters
-    ----------
-    params : None, str, ParameterSet or array_like, shape (34,)
-        The plant's constants (nominal or a draw).
-    q0, qd0 : array_like, shape (3,)
-        Initial state.
-    dt : float
-        Tick length, s.
-    substeps : int
-        RK4 steps per tick (the same integrator as `simulate`).
-    drive : Drive, optional
-        Torque clamp, stops and hold law (default `Drive()`: the PUMA-560's limits).
-
-    Attributes
-    ----------
-    q, qd : ndarray, shape (3,)
-        Current state (views, overwritten by later steps).
-    applied : ndarray, shape (3,)
-        Torque applied over the last tick (after the clamp, or the safe reaction's).
-    events : dict
-        Counters `EVENTS` since construction.
-
+    ``queue`` has shape (delay + 1, 3); ``out`` receives the command of tick ``k - delay``
+    when there is one (False before: the drive holds until its first command arrives).
     """
+    n = queue.shape[0]
+    slot = k % n
+    queue[slot, 0], queue[slot, 1], queue[slot, 2] = tau[0], tau[1], tau[2]
+    if k < delay:
+        return False
+    due = (k - delay) % n
+    out[0], out[1], out[2] = queue[due, 0], queue[due, 1], queue[due, 2]
+    return True
 
-    def __init__(self, params=None, q0=(0.0, 0.0, 0.0), qd0=(0.0, 0.0, 0.0), dt=DEFAULT_DT,
-                 substeps=DEFAULT_SUBSTEPS, drive=None):
-        p = as_param_array(params)
-        if p.shape != (N_PARAMS,):
-            raise UserError(f'plant params must be one parameter vector; got {p.shape}')
-        if not (np.isfinite(dt) and dt > 0):
-            raise UserError(f'dt must be > 0; got {dt}')
-        if int(substeps) != substeps or substeps < 1:
-            raise UserError(f'substeps must be a positive integer; got {substeps}')
-        self.params = p
-        self.dt = float(dt)
-        self.substeps = int(substeps)
-        self.set_drive(Drive() if drive is None else drive)
-        self._x = np.full(N_STATE, np.nan)
-        self._x[0:3] = dyn._joint_array('q0', q0)
-        self._x[3:6] = dyn._joint_array('qd0', qd0)
-        self.drive.check_pose('q0', self._x[0:3])
-        self._xn = self._x.copy()
-        self._tau = np.zeros(3)
-        self.applied = np.zeros(3)
-        self._events = np.zeros(len(EVENTS), dtype=np.int64)
-        self.steps = 0
 
-    def set_drive(self, drive):
-        """Replace the drive's settings (takes effect on the next tick)."""
-        if not isinstance(drive, Drive):
-            raise UserError(f'drive must be a Drive; got {type(drive).__name__}')
-        self.drive = drive
-        self._d = drive.as_array()
-
-    @property
-    def q(self):
-        """Joint angles, rad."""
-        return self._x[0:3]
-
-    @property
-    def qd(self):
-        """Joint velocities, rad/s."""
-        return self._x[3:6]
-
-    @property
-    def holding(self):
-        """Whether the safe reaction is latched (it was the last tick's torque)."""
-        return bool(np.isfinite(self._x[6]))
-
-    @property
-    def hold_pose(self):
-        """Latched hold pose (NaN when the safe reaction is not on)."""
-        return self._x[6:9].copy()
-
-    @property
-    def events(self):
-        """Counters `EVENTS` since construction, as a dict of ints."""
-        return {name: int(n) for name, n in zip(EVENTS, self._events)}
-
-    @property
-    def t(self):
-        """Return the simulated time, s."""
-        return self.steps * self.dt
-
-    def step(self, tau):
-        """
-        Advance one tick with torque ``tau`` (3 floats, N m) held; returns (q, qd).
-
-        The drive clamps ``tau`` and applies the stops; a non-finite ``tau`` is never
-        integrated: the tick applies the safe reaction instead (counted as ``nonfinite``).
-
-        Raises
-        ------
-        FloatingPointError
-            If the state would stop being finite or exceed `DIVERGENCE_LIMITS`; the state
-            is left at its last good value.
-
-        """
-        self._tau[0], self._tau[1], self._tau[2] = tau[0], tau[1], tau[2]
-        return self._advance(False)
-
-    def hold(self):
-        """Advance one tick under the safe reaction (command loss); returns (q, qd)."""
-        return self._advance(True)
-
-    def _advance(self, hold):
-        if not drive_tick(self._x, self._tau, hold, self.params, self._d, self.dt,
-                          self.substeps, self._xn, self.applied, self._events):
-            raise FloatingPointError(f'plant state diverged at t = {self.t:.3f} s')
-        self._x, self._xn = self._xn, self._x
-        self.steps += 1
-        return self.q, self.qd
-
-    def gravity(self):
-        """Torque that holds the arm still at its current pose (the plant's own G)."""
-        return dyn.gravity_terms(self._x[0], self._x[1], self._x[2], self.params)
+def __getattr__(name):
+    """`Plant` lives in `puma_fuzzy_ctc.simulation.stepper`; kept importable from here."""
+    if name == 'Plant':
+        from puma_fuzzy_ctc.simulation.stepper import Plant
+        return Plant
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')

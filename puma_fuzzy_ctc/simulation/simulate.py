@@ -5,8 +5,11 @@ The controller runs as a digital controller: at each tick ``t_k = k dt`` it read
 and the reference at ``t_k`` and its torque is held constant over ``[t_k, t_k + dt)``. The
 arm behind its drive advances with `puma_fuzzy_ctc.simulation.drive.drive_tick`: torque
 clamp, ``substeps`` classical RK4 steps, hard stops, and the safe reaction in place of a
-non-finite controller torque. `Plant` (the ROS plant node's core) advances with exactly the
-same compiled tick, so a lockstep ROS run reproduces `simulate` to rounding.
+non-finite controller torque; a drive's friction and command delay and a `Sensor`'s noise
+and quantisation are options (all off by default). With ``engine='mujoco'`` the same drive
+runs around MuJoCo instead of the closed form (`mujoco_engine`). `Plant` (the ROS plant
+node's core) advances with exactly the same compiled tick, so a lockstep ROS run
+reproduces `simulate` to rounding.
 
 One call simulates a whole batch: gain candidates and plant parameter draws broadcast
 against each other (batch axes in front, then time, then joints). A batch element whose
@@ -28,30 +31,52 @@ from puma_fuzzy_ctc.model.arrays import joint_vector
 from puma_fuzzy_ctc.model.params import N_PARAMS, as_param_array
 from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.simulation.drive import (DEFAULT_DT, DEFAULT_SUBSTEPS, DIVERGENCE_LIMITS,
-                                             EVENTS, N_STATE, Drive, Plant, drive_integrate,
-                                             drive_torque)
+                                             EVENTS, N_STATE, Drive, delayed_command,
+                                             drive_integrate, drive_torque)
+from puma_fuzzy_ctc.simulation.sensor import Sensor, measure
+from puma_fuzzy_ctc.simulation.stepper import Plant
 
 __all__ = ['Plant', 'simulate', 'SimResult', 'DEFAULT_DT', 'DEFAULT_SUBSTEPS',
-           'DIVERGENCE_LIMITS']
+           'DIVERGENCE_LIMITS', 'ENGINES']
+
+#: The plant's engines: the compiled closed form, or MuJoCo from the package's URDF.
+ENGINES = ('closed_form', 'mujoco')
 
 _jit = numba.njit(cache=True, nogil=True)
 
 
 @_jit
+def control_tick(b, k, mode, x, noise, quantum, ref_q, ref_qd, ref_qdd, gains, table, p_nom,
+                 limits, nonlinear, queue, delay, pb, drive, scratch, applied, ev):
+    """
+    Run the controller's half of tick ``k`` of run ``b``, the same for every engine.
+
+    The sensor reads ``x``, the law computes the torque, the drive's queue delays it and the
+    drive chooses and clamps what it applies (into ``applied``). ``scratch``: shape (4, 3).
+    """
+    mq, mqd, tau, cmd = scratch[0], scratch[1], scratch[2], scratch[3]
+    measure(x, noise, b, k, quantum, mq, mqd)
+    tau[0], tau[1], tau[2] = ctc_torque(mode, mq, mqd, ref_q[k], ref_qd[k], ref_qdd[k],
+                                        gains, table, p_nom, limits, nonlinear)
+    due = delayed_command(queue, k, tau, delay, cmd)
+    drive_torque(x, cmd, not due, pb, drive, applied, ev)
+
+
+@_jit
 def _simulate_one(b, mode, q0, qd0, ref_q, ref_qd, ref_qdd, kp, kd, ku, table, p_nom, p_plant,
-                  limits, nonlinear, drive, dt, substeps, q_out, qd_out, tau_out,
-                  diverged_step, events):
+                  limits, nonlinear, drive, delay, noise, quantum, dt, substeps, q_out,
+                  qd_out, tau_out, diverged_step, events):
     """Simulate batch element ``b``; element-wise copies only (no array expressions)."""
     x = np.full(N_STATE, np.nan)    # q, q', hold latch (drive state)
     x_new = np.empty(N_STATE)
-    tau = np.empty(3)
+    scratch = np.empty((4, 3))
     applied = np.empty(3)
+    queue = np.zeros((delay + 1, 3))
     gains = np.empty((3, 3))
     for j in range(3):
         x[j] = q0[b, j]
         x[3 + j] = qd0[b, j]
         gains[0, j], gains[1, j], gains[2, j] = kp[b, j], kd[b, j], ku[b, j]
-    q, qd = x[0:3], x[3:6]          # views, valid for the whole run
     pb = p_plant[b]
     ev = np.zeros(events.shape[1], dtype=np.int64)   # local: no sharing between threads
     diverged_step[b] = -1
@@ -64,9 +89,8 @@ def _simulate_one(b, mode, q0, qd0, ref_q, ref_qd, ref_qdd, kp, kd, ku, table, p
             for j in range(3):
                 tau_out[b, k, j] = 0.0
             continue
-        tau[0], tau[1], tau[2] = ctc_torque(mode, q, qd, ref_q[k], ref_qd[k], ref_qdd[k],
-                                            gains, table, p_nom, limits, nonlinear)
-        drive_torque(x, tau, False, pb, drive, applied, ev)
+        control_tick(b, k, mode, x, noise, quantum, ref_q, ref_qd, ref_qdd, gains, table,
+                     p_nom, limits, nonlinear, queue, delay, pb, drive, scratch, applied, ev)
         for j in range(3):
             tau_out[b, k, j] = applied[j]
         if k + 1 == n_time:
@@ -82,12 +106,12 @@ def _simulate_one(b, mode, q0, qd0, ref_q, ref_qd, ref_qdd, kp, kd, ku, table, p
 
 @numba.njit(cache=True, nogil=True, parallel=True)
 def _simulate_batch(mode, q0, qd0, ref_q, ref_qd, ref_qdd, kp, kd, ku, table, p_nom, p_plant,
-                    limits, nonlinear, drive, dt, substeps, q_out, qd_out, tau_out,
-                    diverged_step, events):
+                    limits, nonlinear, drive, delay, noise, quantum, dt, substeps, q_out,
+                    qd_out, tau_out, diverged_step, events):
     for b in numba.prange(q0.shape[0]):
         _simulate_one(b, mode, q0, qd0, ref_q, ref_qd, ref_qdd, kp, kd, ku, table, p_nom,
-                      p_plant, limits, nonlinear, drive, dt, substeps, q_out, qd_out,
-                      tau_out, diverged_step, events)
+                      p_plant, limits, nonlinear, drive, delay, noise, quantum, dt, substeps,
+                      q_out, qd_out, tau_out, diverged_step, events)
 
 
 @dataclass
@@ -182,13 +206,28 @@ def _checked_gains_and_drive(gains, mode, drive):
     return kp, kd, ku, drive
 
 
+def _engine(engine):
+    """Return None for the compiled closed form, else the MuJoCo engine object."""
+    if engine is None or (isinstance(engine, str) and engine == 'closed_form'):
+        return None
+    if isinstance(engine, str) and engine == 'mujoco':
+        from puma_fuzzy_ctc.simulation.mujoco_engine import MujocoEngine
+        return MujocoEngine()
+    if hasattr(engine, 'run_batch') and hasattr(engine, 'to_dict'):
+        return engine
+    raise UserError(f'engine must be one of {ENGINES} (or a MujocoEngine); got {engine!r}')
+
+
 def _settings(mode, scenario, dt, substeps, drive, duration, batch, ctrl, q_start,
-              qd_start):
+              qd_start, sensor, engine):
     """Every setting of a run, for `SimResult.settings` (written into every output)."""
     return {
         'mode': mode, 'scenario': scenario.to_dict(), 'dt': float(dt),
-        'substeps': int(substeps), 'integrator': 'rk4, torque held over each tick',
-        'drive': drive.to_dict(),
+        'engine': engine.to_dict() if engine is not None else {'name': 'closed_form'},
+        'substeps': int(substeps), 'integrator': (
+            'rk4, torque held over each tick' if engine is None
+            else 'mujoco mjINT_RK4, torque held over each tick'),
+        'drive': drive.to_dict(), 'sensor': sensor.to_dict(),
         'duration': duration, 'batch_shape': list(batch), 'torque_limits': ctrl.limits.tolist(),
         'q0': np.asarray(q_start).tolist(), 'qd0': np.asarray(qd_start).tolist(),
         'rules': [[SET_NAMES[k] for k in row] for row in ctrl.table.tolist()],
@@ -198,7 +237,8 @@ def _settings(mode, scenario, dt, substeps, drive, duration, batch, ctrl, q_star
 
 def simulate(scenario, mode='lyapunov', gains=None, plant=None, model=None,
              torque_limits=None, dt=DEFAULT_DT, substeps=DEFAULT_SUBSTEPS, q0=None, qd0=None,
-             duration=None, rules=None, model_free=False, drive=None):
+             duration=None, rules=None, model_free=False, drive=None, sensor=None,
+             engine='closed_form'):
     """
     Simulate a batch of closed loops on one scenario.
 
@@ -234,7 +274,15 @@ def simulate(scenario, mode='lyapunov', gains=None, plant=None, model=None,
     drive : Drive, optional
         The arm's drive: torque clamp, hard stops, safe reaction (default `Drive()`: the
         PUMA-560's torque limits and joint stops, as the plant node's defaults).
-        ``Drive.unlimited()`` removes clamp and stops.
+        ``Drive.unlimited()`` removes clamp and stops. Its friction and command delay
+        (default none) are what a real arm adds.
+    sensor : Sensor, optional
+        Noise and encoder quantisation of the state the controller reads (default none).
+    engine : {'closed_form', 'mujoco'} or MujocoEngine
+        What integrates the arm: the compiled closed form of the controller's own model
+        (default), or MuJoCo compiled from the package's URDF (`mujoco_engine`; a
+        `MujocoEngine` carries a payload or scaled links). ``plant`` gives MuJoCo the
+        motor inertias (armature) and the hold's gravity model only.
 
     Returns
     -------
@@ -246,6 +294,10 @@ def simulate(scenario, mode='lyapunov', gains=None, plant=None, model=None,
     ctrl = ComputedTorqueController(mode, torque_limits=torque_limits, model=model,
                                     rules=rules, model_free=model_free)
     kp, kd, ku, drive = _checked_gains_and_drive(gains, mode, drive)
+    sensor = Sensor() if sensor is None else sensor
+    if not isinstance(sensor, Sensor):
+        raise UserError(f'sensor must be a Sensor; got {type(sensor).__name__}')
+    engine = _engine(engine)
     p_plant = as_param_array(plant)
     batch = np.broadcast_shapes(kp.shape[:-1], kd.shape[:-1], ku.shape[:-1],
                                 p_plant.shape[:-1])
@@ -262,15 +314,16 @@ def simulate(scenario, mode='lyapunov', gains=None, plant=None, model=None,
     ref_q, ref_qd, ref_qdd = scenario.reference.sample(t)
     q_out, qd_out, tau_out = (np.empty((n, n_time, 3)) for _ in range(3))
     div, events = np.empty(n, dtype=np.int64), np.zeros((n, len(EVENTS)), dtype=np.int64)
-    _simulate_batch(code, flat(q_start, 3), flat(qd_start, 3), ref_q, ref_qd, ref_qdd,
-                    flat(kp, 3), flat(kd, 3), flat(ku, 3), ctrl.table, ctrl.model,
-                    flat(p_plant, N_PARAMS), ctrl.limits, not ctrl.model_free,
-                    drive.as_array(), float(dt), int(substeps), q_out, qd_out, tau_out, div,
-                    events)
+    args = (code, flat(q_start, 3), flat(qd_start, 3), ref_q, ref_qd, ref_qdd, flat(kp, 3),
+            flat(kd, 3), flat(ku, 3), ctrl.table, ctrl.model, flat(p_plant, N_PARAMS),
+            ctrl.limits, not ctrl.model_free, drive.as_array(), drive.delay,
+            sensor.noise(n, n_time), sensor.quantum_q, float(dt), int(substeps), q_out,
+            qd_out, tau_out, div, events)
+    (_simulate_batch if engine is None else engine.run_batch)(*args)
     diverged = div >= 0
     diverged_at = np.where(diverged, div * dt, np.inf)
     settings = _settings(mode, scenario, dt, substeps, drive, duration, batch, ctrl, q_start,
-                         qd_start)
+                         qd_start, sensor, engine)
     shape = batch + (n_time, 3)
     return SimResult(t, q_out.reshape(shape), qd_out.reshape(shape), tau_out.reshape(shape),
                      ref_q, ref_qd, ref_qdd, diverged.reshape(batch),

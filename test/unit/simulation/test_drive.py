@@ -233,7 +233,8 @@ def test_bad_drive_settings(kwargs, match):
 def test_drive_record_layout():
     d = Drive()
     rec = d.as_array()
-    assert rec.shape == (15,)
+    assert rec.shape == (24,)
+    assert_array_equal(rec[15:], np.zeros(9))      # no friction by default
     assert_array_equal(rec[:3], TORQUE_LIMITS)
     assert_array_equal(rec[3:6], LO)
     assert_array_equal(rec[6:9], HI)

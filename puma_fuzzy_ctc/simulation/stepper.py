@@ -1,0 +1,147 @@
+"""
+The single-arm stepper `Plant`: one simulated arm behind its drive, tick by tick.
+
+The ROS plant node's core. It advances with the same compiled tick as `simulate`
+(`puma_fuzzy_ctc.simulation.drive.drive_tick`), so a lockstep ROS run reproduces an
+offline run to rounding; a drive with a command delay queues the commands as there.
+"""
+
+import numpy as np
+
+from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.model import dynamics as dyn
+from puma_fuzzy_ctc.model.params import N_PARAMS, as_param_array
+from puma_fuzzy_ctc.simulation.drive import (DEFAULT_DT, DEFAULT_SUBSTEPS, EVENTS, N_STATE,
+                                             Drive, delayed_command, drive_tick)
+
+__all__ = ['Plant']
+
+
+class Plant:
+    """
+    A single simulated arm behind its drive, stepped tick by tick (the plant node's core).
+
+    Parameters
+    ----------
+    params : None, str, ParameterSet or array_like, shape (34,)
+        The plant's constants (nominal or a draw).
+    q0, qd0 : array_like, shape (3,)
+        Initial state.
+    dt : float
+        Tick length, s.
+    substeps : int
+        RK4 steps per tick (the same integrator as `simulate`).
+    drive : Drive, optional
+        Torque clamp, stops and hold law (default `Drive()`: the PUMA-560's limits).
+
+    Attributes
+    ----------
+    q, qd : ndarray, shape (3,)
+        Current state (views, overwritten by later steps).
+    applied : ndarray, shape (3,)
+        Torque applied over the last tick (after the clamp, or the safe reaction's).
+    events : dict
+        Counters `EVENTS` since construction.
+
+    """
+
+    def __init__(self, params=None, q0=(0.0, 0.0, 0.0), qd0=(0.0, 0.0, 0.0), dt=DEFAULT_DT,
+                 substeps=DEFAULT_SUBSTEPS, drive=None):
+        p = as_param_array(params)
+        if p.shape != (N_PARAMS,):
+            raise UserError(f'plant params must be one parameter vector; got {p.shape}')
+        if not (np.isfinite(dt) and dt > 0):
+            raise UserError(f'dt must be > 0; got {dt}')
+        if int(substeps) != substeps or substeps < 1:
+            raise UserError(f'substeps must be a positive integer; got {substeps}')
+        self.params = p
+        self.dt = float(dt)
+        self.substeps = int(substeps)
+        self.set_drive(Drive() if drive is None else drive)
+        self._x = np.full(N_STATE, np.nan)
+        self._x[0:3] = dyn._joint_array('q0', q0)
+        self._x[3:6] = dyn._joint_array('qd0', qd0)
+        self.drive.check_pose('q0', self._x[0:3])
+        self._xn = self._x.copy()
+        self._tau = np.zeros(3)
+        self.applied = np.zeros(3)
+        self._events = np.zeros(len(EVENTS), dtype=np.int64)
+        self.steps = 0
+
+    def set_drive(self, drive):
+        """Replace the drive's settings (takes effect on the next tick)."""
+        if not isinstance(drive, Drive):
+            raise UserError(f'drive must be a Drive; got {type(drive).__name__}')
+        self.drive = drive
+        self._d = drive.as_array()
+        self._queue = np.zeros((drive.delay + 1, 3))
+        self._queued = 0
+
+    @property
+    def q(self):
+        """Joint angles, rad."""
+        return self._x[0:3]
+
+    @property
+    def qd(self):
+        """Joint velocities, rad/s."""
+        return self._x[3:6]
+
+    @property
+    def holding(self):
+        """Whether the safe reaction is latched (it was the last tick's torque)."""
+        return bool(np.isfinite(self._x[6]))
+
+    @property
+    def hold_pose(self):
+        """Latched hold pose (NaN when the safe reaction is not on)."""
+        return self._x[6:9].copy()
+
+    @property
+    def events(self):
+        """Counters `EVENTS` since construction, as a dict of ints."""
+        return {name: int(n) for name, n in zip(EVENTS, self._events)}
+
+    @property
+    def t(self):
+        """Return the simulated time, s."""
+        return self.steps * self.dt
+
+    def step(self, tau):
+        """
+        Advance one tick with torque ``tau`` (3 floats, N m) held; returns (q, qd).
+
+        The drive clamps ``tau`` and applies the stops; a non-finite ``tau`` is never
+        integrated: the tick applies the safe reaction instead (counted as ``nonfinite``).
+        With a command delay of D ticks, the tick applies the command given D steps
+        earlier (the safe reaction until there is one).
+
+        Raises
+        ------
+        FloatingPointError
+            If the state would stop being finite or exceed `DIVERGENCE_LIMITS`; the state
+            is left at its last good value.
+
+        """
+        if self.drive.delay:
+            due = delayed_command(self._queue, self._queued, tau, self.drive.delay, self._tau)
+            self._queued += 1
+            return self._advance(not due)
+        self._tau[0], self._tau[1], self._tau[2] = tau[0], tau[1], tau[2]
+        return self._advance(False)
+
+    def hold(self):
+        """Advance one tick under the safe reaction (command loss); returns (q, qd)."""
+        return self._advance(True)
+
+    def _advance(self, hold):
+        if not drive_tick(self._x, self._tau, hold, self.params, self._d, self.dt,
+                          self.substeps, self._xn, self.applied, self._events):
+            raise FloatingPointError(f'plant state diverged at t = {self.t:.3f} s')
+        self._x, self._xn = self._xn, self._x
+        self.steps += 1
+        return self.q, self.qd
+
+    def gravity(self):
+        """Torque that holds the arm still at its current pose (the plant's own G)."""
+        return dyn.gravity_terms(self._x[0], self._x[1], self._x[2], self.params)

@@ -1,0 +1,212 @@
+"""
+The MuJoCo engine against the closed form: what agrees, what differs, and why.
+
+Oracles: the closed-form model (`Puma560`, the drive's RK4) is an independent derivation
+of the same arm (Armstrong's fitted constants, not the URDF); hand derivations for the
+payload and the link scale. MuJoCo reads the URDF, whose link parameters give a waist
+inertia a11 heavier than Armstrong's fitted I1 and I3 (docs/urdf.md, Pinocchio shows the
+same): the tests below show that this, and nothing else, is the difference.
+"""
+
+import sys
+
+import numpy as np
+import pytest
+
+from puma_fuzzy_ctc.control.reference import load_scenario
+from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.model.dynamics import Puma560
+from puma_fuzzy_ctc.model.limits import POSITION_LIMITS
+from puma_fuzzy_ctc.model.params import PARAM_NAMES, as_param_array
+from puma_fuzzy_ctc.simulation import Drive, Plant, simulate
+
+pytest.importorskip('mujoco')
+from puma_fuzzy_ctc.simulation.mujoco_engine import MujocoEngine  # noqa: E402
+
+SEED = 20260
+MODES = ('pd', 'flc', 'lyapunov')
+
+
+@pytest.fixture(scope='module')
+def engine():
+    return MujocoEngine()
+
+
+@pytest.fixture(scope='module')
+def poses():
+    lo, hi = np.array(POSITION_LIMITS).T
+    return np.random.default_rng(SEED).uniform(lo, hi, size=(50, 3))
+
+
+@pytest.fixture(scope='module')
+def urdf_plant(engine):
+    """
+    Armstrong's constants with I1 and I3 replaced by what MuJoCo's a11 says.
+
+    a11 = I1 + I3 cos^2(q2) + (terms in q3 that agree, see test_mass_matrix...): the gap
+    MuJoCo - A on (1, cos^2 q2) at two poses gives the two constants' gaps exactly.
+    """
+    p = as_param_array(None)
+    arm = Puma560()
+    gaps = [engine.mass_matrix(q, p)[0, 0] - arm.inertia(q)[0, 0]
+            for q in (np.array([0.0, 0.0, 0.3]), np.array([0.0, np.pi / 2, 0.3]))]
+    out = p.copy()
+    out[PARAM_NAMES.index('I1')] += gaps[1]            # cos^2(pi/2) = 0
+    out[PARAM_NAMES.index('I3')] += gaps[0] - gaps[1]
+    return out
+
+
+def test_gravity_agrees_with_the_closed_form_within_0_05_n_m(engine, poses):
+    """
+    50 seeded poses; 0.05 N m is issue 21's bound (measured 0.048).
+
+    The remainder is the closed form's fitted, three-figure gravity constants against the
+    URDF's link masses (g1 = -37.2 +/- 0.5 N m alone allows ten times more).
+    """
+    arm = Puma560()
+    worst = max(np.abs(engine.gravity(q) - arm.gravity(q)).max() for q in poses)
+    assert worst < 0.05
+
+
+def test_mass_matrix_differs_from_a_only_in_a11_and_armature_is_the_motor_inertia(
+        engine, poses):
+    """
+    The MuJoCo mass matrix is A(q) but for a11, with the motor inertias as armature.
+
+    Every entry but a11 within 0.005 kg m^2 (Armstrong's three significant figures); a11's
+    gap is a constant plus a cos^2(q2) term (I1 and I3 only: fit residue under 0.005);
+    without armature the diagonal drops by exactly Im1..Im3.
+    """
+    p = as_param_array(None)
+    arm = Puma560()
+    no_armature = p.copy()
+    im = [PARAM_NAMES.index(f'Im{k}') for k in (1, 2, 3)]
+    no_armature[im] = 0.0
+    rows, gap = [], []
+    for q in poses[:20]:
+        m, a = engine.mass_matrix(q, p), arm.inertia(q)
+        diff = np.abs(m - a)
+        gap.append(m[0, 0] - a[0, 0])
+        rows.append([1.0, np.cos(q[1]) ** 2])
+        diff[0, 0] = 0.0
+        assert diff.max() < 0.005
+        np.testing.assert_allclose(np.diag(m - engine.mass_matrix(q, no_armature)), p[im],
+                                   rtol=0, atol=1e-12)
+    coef, *_ = np.linalg.lstsq(np.array(rows), np.array(gap), rcond=None)
+    assert np.abs(np.array(rows) @ coef - np.array(gap)).max() < 0.005
+    assert 0.05 < coef[0] < 0.2 and 0.1 < coef[1] < 0.3     # docs/urdf.md: 0.12, 0.22
+
+
+@pytest.mark.parametrize('scenario', ['step', 'ramp'])
+def test_closed_loop_trajectories_agree_and_the_waist_gap_is_a11(engine, urdf_plant,
+                                                                 scenario):
+    """
+    Step and ramp trajectories agree; the waist's gap is the URDF's a11.
+
+    5 s, every mode, frictionless, no payload: joints 2 and 3 within 1e-2 rad of the
+    closed-form plant; with the closed-form plant given the URDF's a11 (I1, I3 from
+    MuJoCo's mass matrix) every joint within 1e-3 rad (measured 1e-4): the link
+    parameters explain the waist's difference (measured up to 0.023 rad on the step).
+    """
+    scn = load_scenario(scenario)
+    for mode in MODES:
+        mj = simulate(scn, mode, engine=engine)
+        cf = simulate(scn, mode)
+        gap = np.abs(mj.q - cf.q).max(axis=0)
+        assert gap[1] < 1e-2 and gap[2] < 1e-2, (mode, gap)
+        mj_u = simulate(scn, mode, engine=engine, plant=urdf_plant)
+        cf_u = simulate(scn, mode, plant=urdf_plant)
+        assert np.abs(mj_u.q - cf_u.q).max() < 1e-3, mode
+        assert mj.settings['engine']['name'] == 'mujoco'
+        assert cf.settings['engine']['name'] == 'closed_form'
+
+
+def test_without_armature_the_plants_part(engine, urdf_plant):
+    """The motor inertias matter: drop them from MuJoCo alone and a pd step differs > 0.05."""
+    p = urdf_plant.copy()
+    scn = load_scenario('step')
+    cf = simulate(scn, 'pd', plant=p)
+    p[[PARAM_NAMES.index(f'Im{k}') for k in (1, 2, 3)]] = 0.0
+    # the closed-form plant keeps its Im (A includes them); MuJoCo gets none
+    mj = MujocoEngine()
+    q_mj = simulate(scn, 'pd', engine=mj, plant=p).q
+    assert np.abs(q_mj - cf.q).max() > 0.05
+
+
+def test_free_motion_under_a_constant_torque_agrees(engine, urdf_plant):
+    """
+    Free motion under a constant torque agrees.
+
+    1 s open loop from rest, no stops or clamp, joint 3 swinging 3 rad: joints 2 and 3
+    within 1e-2 rad; with the URDF's a11 every joint within 1e-2 and the waist's gap 10
+    times smaller (measured 0.041 -> 1e-4 rad; what is left on joints 2-3, 2e-3 rad, is
+    the 0.05 N m of gravity and the three-figure inertias integrated open loop).
+    """
+    tau = np.array([5.0, -20.0, 5.0])
+    q0 = (0.0, -1.0, 1.0)
+    gaps = []
+    for p in (as_param_array(None), urdf_plant):
+        q_mj, _ = engine.free_motion(tau, 1000, q0=q0, p=p, drive=Drive.unlimited())
+        arm = Plant(p, q0=q0, drive=Drive.unlimited())
+        q_cf = np.array([arm.q.copy()] + [arm.step(tau)[0].copy() for _ in range(1000)])
+        assert np.ptp(q_cf[:, 2]) > 2.0             # a large motion, not a twitch
+        gaps.append(np.abs(q_mj - q_cf).max(axis=0))
+    assert gaps[0][1] < 1e-2 and gaps[0][2] < 1e-2, gaps
+    assert gaps[1].max() < 1e-2 and gaps[1][0] < gaps[0][0] / 10, gaps
+
+
+def test_viscous_friction_is_the_same_on_both_engines(engine, urdf_plant):
+    """Joint damping (MuJoCo) and friction in the RK4 derivative (closed form) agree."""
+    drive = Drive.unlimited(viscous=(5.8, 9.5, 4.0))
+    tau = np.array([20.0, -30.0, 10.0])
+    q_mj, qd_mj = engine.free_motion(tau, 500, p=urdf_plant, drive=drive)
+    arm = Plant(urdf_plant, drive=drive)
+    states = [arm.step(tau) for _ in range(500)]
+    assert np.abs(q_mj[-1] - states[-1][0]).max() < 1e-3
+    free, _ = engine.free_motion(tau, 500, p=urdf_plant, drive=Drive.unlimited())
+    assert np.abs(free[-1] - q_mj[-1]).max() > 1e-2     # and the friction did something
+
+
+def test_a_payload_adds_its_weight_at_the_wrist_centre():
+    """
+    A payload adds its weight at the wrist centre (hand derivation).
+
+    At q = 0 the wrist centre is a2 + a3 = 0.4318 - 0.0203 m from joint 2's axis
+    horizontally and on joint 3's lever a3 = -0.0203 m: 2.5 kg adds m g times those.
+    """
+    q = np.zeros(3)
+    base = MujocoEngine().gravity(q)
+    loaded = MujocoEngine(payload=2.5).gravity(q)
+    dg = loaded - base
+    mg = 2.5 * 9.81
+    np.testing.assert_allclose(np.abs(dg), [0.0, mg * 0.4115, mg * 0.0203], atol=1e-9)
+
+
+def test_link_scale_scales_gravity():
+    """Gravity is linear in the link masses (centres of mass unchanged)."""
+    q = np.array([0.3, -0.7, 1.1])
+    np.testing.assert_allclose(MujocoEngine(link_scale=1.3).gravity(q),
+                               1.3 * MujocoEngine().gravity(q), rtol=1e-12)
+
+
+def test_a_urdf_that_does_not_compile_is_one_line_of_error(tmp_path):
+    bad = tmp_path / 'bad.urdf'
+    bad.write_text('<robot name="x"><link name="a"/><joint name="j" type="revolute">'
+                   '<parent link="a"/><child link="b"/></joint></robot>')
+    with pytest.raises(UserError, match=r'^MuJoCo cannot compile the URDF .*bad\.urdf: ') as e:
+        MujocoEngine(urdf=bad)
+    assert '\n' not in str(e.value)
+
+
+def test_missing_mujoco_names_the_fix(monkeypatch):
+    monkeypatch.setitem(sys.modules, 'mujoco', None)
+    with pytest.raises(UserError, match=r'pip install mujoco'):
+        MujocoEngine()
+
+
+def test_core_imports_without_mujoco():
+    import subprocess
+    code = ('import sys; sys.modules["mujoco"] = None; import puma_fuzzy_ctc.simulation, '
+            'puma_fuzzy_ctc.evaluation.robustness; print("ok")')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
+    assert out.stdout.strip() == 'ok', out.stderr
