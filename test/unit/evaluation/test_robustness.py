@@ -8,6 +8,7 @@ from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.evaluation.effort import effort, equal_effort, scaled_gains
 from puma_fuzzy_ctc.evaluation.robustness import (CORKE_FRICTION, Perturbation,
                                                   robustness_table, simulate_perturbed)
+from puma_fuzzy_ctc.simulation.real_arm import load_real_arm
 from puma_fuzzy_ctc.simulation.simulate import simulate
 
 SCN = load_scenario('step', duration=0.3)
@@ -15,9 +16,19 @@ SCN = load_scenario('step', duration=0.3)
 
 def test_no_perturbation_is_the_offline_simulation():
     res = simulate_perturbed(SCN, 'flc', perturbations=[Perturbation()])
-    ref = simulate(SCN, 'flc', substeps=4)
-    assert np.abs(res.q[0] - ref.q).max() < 1e-12
-    assert np.abs(res.tau[0] - ref.tau).max() < 1e-9
+    ref = simulate(SCN, 'flc')
+    np.testing.assert_array_equal(res.q[0], ref.q)
+    np.testing.assert_array_equal(res.tau[0], ref.tau)
+
+
+def test_the_shipped_real_arm_friction_is_corkes():
+    """config/puma560_real_arm.yaml holds the same values, to its 6 significant figures."""
+    arm = load_real_arm()
+    np.testing.assert_allclose(arm.friction['viscous'], CORKE_FRICTION['B'], rtol=1e-5)
+    np.testing.assert_allclose(arm.friction['coulomb_pos'], CORKE_FRICTION['tc_pos'],
+                               rtol=1e-5)
+    np.testing.assert_allclose(arm.friction['coulomb_neg'],
+                               -np.array(CORKE_FRICTION['tc_neg']), rtol=1e-5)
 
 
 def test_friction_values_are_corkes_referred_to_the_links():
@@ -39,13 +50,17 @@ def test_friction_slows_an_unactuated_fall():
 
 
 @pytest.mark.parametrize('delay', [1, 2])
-def test_delay_feeds_the_controller_an_old_state(delay):
+def test_delay_applies_the_command_of_an_earlier_tick(delay):
+    """The drive applies at tick k what the controller computed at tick k - delay."""
     res = simulate_perturbed(SCN, 'pd', perturbations=[Perturbation(delay=delay)])
     ctrl = ComputedTorqueController('pd')
     for k in (delay, 50, 200):
-        expected = ctrl.compute(res.q[0, k - delay], res.qd[0, k - delay], res.q_ref[k],
-                                res.qd_ref[k], res.qdd_ref[k])
+        j = k - delay
+        expected = ctrl.compute(res.q[0, j], res.qd[0, j], res.q_ref[j], res.qd_ref[j],
+                                res.qdd_ref[j])
         np.testing.assert_allclose(res.tau[0, k], expected, rtol=1e-12, atol=1e-9)
+    # before the first command arrives the drive holds (gravity at the start pose)
+    assert res.events['holds'][0] == delay
 
 
 def test_noise_is_seeded_and_reaches_the_controller():
