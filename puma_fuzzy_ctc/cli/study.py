@@ -11,7 +11,7 @@ from puma_fuzzy_ctc.errors import UserError
 __all__ = ['add_parser', 'tables_markdown', 'table2_markdown', 'robustness_markdown',
            'effort_markdown']
 
-STUDIES = ('lyapunov-tables', 'table2', 'robustness', 'effort')
+STUDIES = ('lyapunov-tables', 'table2', 'robustness', 'effort', 'mismatch')
 
 
 def add_parser(sub):
@@ -25,7 +25,9 @@ def add_parser(sub):
                     'seed and report the mean and the spread over the seeds; table2 also '
                     'writes table2_gains.yaml (each mode\'s lowest-cost seed). robustness: '
                     'the gains of --gains under joint friction, sensor noise and delay. '
-                    'effort: the modes scaled to the same RMS torque.')
+                    'effort: the modes scaled to the same RMS torque. mismatch: each mode, '
+                    'default and tuned (--gains, default docs/tuned_gains.yaml) gains, '
+                    'against the MuJoCo plant with friction, a payload, links off by 30 %.')
     p.add_argument('study', choices=STUDIES, help='which study')
     p.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2],
                    help='tuner seeds (default: 0 1 2)')
@@ -106,6 +108,8 @@ def _run(args):
     elif args.study == 'robustness':
         result = _robustness(args, progress)
         text = robustness_markdown(result)
+    elif args.study == 'mismatch':
+        result, text = _mismatch(args, progress)
     else:
         result = _effort(args, progress)
         text = effort_markdown(result)
@@ -115,6 +119,18 @@ def _run(args):
     (out / f'{stem}.json').write_text(json.dumps(result, indent=1))
     print(f'\nwrote {out / (stem + ".json")} and {out / (stem + ".md")}', file=sys.stderr)
     return 0
+
+
+def _mismatch(args, progress):
+    from puma_fuzzy_ctc.control import default_gains, load_scenario
+    from puma_fuzzy_ctc.evaluation.mismatch import mismatch_markdown, mismatch_study
+    path = args.gains or str(Path(__file__).resolve().parents[2] / 'docs' / 'tuned_gains.yaml')
+    gain_sets = {'default': {m: default_gains(m) for m in MODES},
+                 'tuned': _gains_by_mode(path)}
+    result = mismatch_study(gain_sets, [load_scenario(s) for s in ('step', 'ramp')],
+                            progress=progress)
+    result['settings']['gains_file'] = path
+    return result, mismatch_markdown(result)
 
 
 def _gains_by_mode(path):
