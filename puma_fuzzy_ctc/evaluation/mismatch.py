@@ -34,8 +34,9 @@ CONDITIONS = {
     'all +30 %': (True, PAYLOAD, 1.0 + SCALE),
     'all -30 %': (True, PAYLOAD, 1.0 - SCALE),
 }
-_METRICS = (('iae', 'IAE'), ('final', 'final |e| [rad]'), ('tau_peak', 'peak |tau| [N m]'),
-            ('tau_rms', 'RMS tau [N m]'))
+#: (metric key, column head); no '|' in a head: it would split the Markdown column.
+_METRICS = (('iae', 'IAE per link'), ('final', 'final error [rad]'),
+            ('tau_peak', 'peak torque [N m]'), ('tau_rms', 'RMS torque [N m]'))
 
 
 def _run(scn, mode, gains, engine, drive):
@@ -57,6 +58,7 @@ def mismatch_study(gain_sets, scenarios, real_arm=None, progress=None):
     gain_sets : dict
         ``{label: {mode: Gains}}``, e.g. ``{'default': ..., 'tuned': ...}``.
     scenarios : sequence of control.Scenario
+        The references (step, ramp).
     real_arm : RealArm, optional
         Source of the friction set (default config/puma560_real_arm.yaml).
     progress : callable, optional
