@@ -169,6 +169,7 @@ def _write_best_gains(path, result):
 def _robustness(args, progress):
     from puma_fuzzy_ctc.control import load_scenario
     from puma_fuzzy_ctc.evaluation.robustness import robustness_table
+    from puma_fuzzy_ctc.simulation.drive import DEFAULT_SUBSTEPS
     gains = _gains_by_mode(args.gains)
     if progress:
         progress('simulating the conditions')
@@ -177,7 +178,8 @@ def _robustness(args, progress):
     return {'settings': {'gains_file': args.gains or None,
                          'gains': {m: g.to_dict() for m, g in gains.items()},
                          'noise_seeds': list(args.noise_seeds), 'scenarios': ['step', 'ramp'],
-                         'plant': 'nominal constants', 'substeps': 4},
+                         'plant': 'nominal constants, closed form behind the drive',
+                         'substeps': DEFAULT_SUBSTEPS},
             'rows': rows}
 
 
