@@ -47,6 +47,9 @@ def add_parser(sub):
     p.add_argument('--clock', default='realtime', choices=('realtime', 'lockstep'),
                    help='realtime: the plant runs on its own 1 kHz wall clock; lockstep: '
                         'one step per command, deterministic (default realtime)')
+    p.add_argument('--engine', default='closed_form', choices=('closed_form', 'mujoco'),
+                   help='the plant\'s engine: closed_form (default) or mujoco (MuJoCo from '
+                        'urdf/puma560.urdf; pip install mujoco)')
     p.add_argument('--force', action='store_true',
                    help='overwrite the bag of the same name (default: pick a fresh name)')
     p.add_argument('--name', default='',
@@ -151,6 +154,8 @@ def _run(args):
                             params_file=args.params_file or None,
                             connect_timeout=args.connect_timeout,
                             fifo_priority=args.thread_priority,
+                            plant_parameters=({'engine': args.engine}
+                                              if args.engine != 'closed_form' else None),
                             announce=lambda text: print(text, flush=True))
     except LaunchError as exc:
         raise UserError(str(exc)) from None

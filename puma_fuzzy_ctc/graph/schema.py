@@ -25,6 +25,7 @@ from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.graph.param_spec import ParamSpec, SchemaConfig, check_joints, check_ros_name
 from puma_fuzzy_ctc.model.limits import POSITION_LIMITS
 from puma_fuzzy_ctc.simulation.drive import DEFAULT_SUBSTEPS, HOLD_KD, HOLD_KP
+from puma_fuzzy_ctc.simulation.stepper import ENGINES
 from puma_fuzzy_ctc.wire import DEFAULT_EFFORT_CONTROLLER, DEFAULT_JOINTS, UR_EFFORT_CONTROLLER
 
 __all__ = ['ParamSpec', 'PlantConfig', 'ControllerConfig', 'ReferenceConfig', 'CLOCKS',
@@ -77,6 +78,7 @@ class PlantConfig(SchemaConfig):
     clock: str = 'realtime'
     rate_hz: float = 1000.0
     substeps: int = DEFAULT_SUBSTEPS
+    engine: str = 'closed_form'
     parameter_set: str = 'armstrong1986'
     uncertainty_seed: int = -1
     initial_position: tuple = (0.0, 0.0, 0.0)
@@ -110,6 +112,10 @@ class PlantConfig(SchemaConfig):
                   high=10000.0, read_only=True),
         ParamSpec('substeps', DEFAULT_SUBSTEPS, 'RK4 steps per tick (the offline '
                   'simulation\'s default too; docs/drive.md)', low=1, high=64, read_only=True),
+        ParamSpec('engine', 'closed_form', 'what integrates the arm behind the drive: '
+                  'closed_form (the compiled model the controller inverts) or mujoco (MuJoCo '
+                  'compiled from urdf/puma560.urdf at configure; pip install mujoco)',
+                  choices=ENGINES, read_only=True),
         ParamSpec('parameter_set', 'armstrong1986', 'plant constants: a set name in config/ '
                   'or a YAML path', read_only=True),
         ParamSpec('uncertainty_seed', -1, 'seed of the draw within the set\'s ranges; -1: '

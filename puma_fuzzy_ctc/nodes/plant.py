@@ -122,8 +122,9 @@ class PlantNode(ManagedNode):
         p = pset.values if c.uncertainty_seed < 0 else pset.sample(c.uncertainty_seed)
         warm = Plant(p)
         warm.step(warm.gravity())  # compile/load the drive's kernel before the first tick
+        # the MuJoCo engine compiles the URDF here, at configure, never in a tick
         self._plant = Plant(p, c.initial_position, c.initial_velocity, c.dt, c.substeps,
-                            _drive(c))
+                            _drive(c), engine=c.engine)
         self.started = self.finished = self.diverged = False
         self._t_start = self._t_end = None
         self._lockstep = c.clock == 'lockstep'

@@ -34,13 +34,11 @@ from puma_fuzzy_ctc.simulation.drive import (DEFAULT_DT, DEFAULT_SUBSTEPS, DIVER
                                              EVENTS, N_STATE, Drive, delayed_command,
                                              drive_integrate, drive_torque)
 from puma_fuzzy_ctc.simulation.sensor import Sensor, measure
-from puma_fuzzy_ctc.simulation.stepper import Plant
+from puma_fuzzy_ctc.simulation.stepper import ENGINES, Plant, resolve_engine
 
 __all__ = ['Plant', 'simulate', 'SimResult', 'DEFAULT_DT', 'DEFAULT_SUBSTEPS',
            'DIVERGENCE_LIMITS', 'ENGINES']
 
-#: The plant's engines: the compiled closed form, or MuJoCo from the package's URDF.
-ENGINES = ('closed_form', 'mujoco')
 
 _jit = numba.njit(cache=True, nogil=True)
 
@@ -206,18 +204,6 @@ def _checked_gains_and_drive(gains, mode, drive):
     return kp, kd, ku, drive
 
 
-def _engine(engine):
-    """Return None for the compiled closed form, else the MuJoCo engine object."""
-    if engine is None or (isinstance(engine, str) and engine == 'closed_form'):
-        return None
-    if isinstance(engine, str) and engine == 'mujoco':
-        from puma_fuzzy_ctc.simulation.mujoco_engine import MujocoEngine
-        return MujocoEngine()
-    if hasattr(engine, 'run_batch') and hasattr(engine, 'to_dict'):
-        return engine
-    raise UserError(f'engine must be one of {ENGINES} (or a MujocoEngine); got {engine!r}')
-
-
 def _settings(mode, scenario, dt, substeps, drive, duration, batch, ctrl, q_start,
               qd_start, sensor, engine):
     """Every setting of a run, for `SimResult.settings` (written into every output)."""
@@ -297,7 +283,7 @@ def simulate(scenario, mode='lyapunov', gains=None, plant=None, model=None,
     sensor = Sensor() if sensor is None else sensor
     if not isinstance(sensor, Sensor):
         raise UserError(f'sensor must be a Sensor; got {type(sensor).__name__}')
-    engine = _engine(engine)
+    engine = resolve_engine(engine)
     p_plant = as_param_array(plant)
     batch = np.broadcast_shapes(kp.shape[:-1], kd.shape[:-1], ku.shape[:-1],
                                 p_plant.shape[:-1])

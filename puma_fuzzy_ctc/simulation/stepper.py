@@ -4,6 +4,8 @@ The single-arm stepper `Plant`: one simulated arm behind its drive, tick by tick
 The ROS plant node's core. It advances with the same compiled tick as `simulate`
 (`puma_fuzzy_ctc.simulation.drive.drive_tick`), so a lockstep ROS run reproduces an
 offline run to rounding; a drive with a command delay queues the commands as there.
+With ``engine='mujoco'`` the same drive (torque choice, clamp, safe reaction, stops) runs
+around MuJoCo's RK4 instead (`puma_fuzzy_ctc.simulation.mujoco_engine`).
 """
 
 import numpy as np
@@ -12,9 +14,24 @@ from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.model import dynamics as dyn
 from puma_fuzzy_ctc.model.params import N_PARAMS, as_param_array
 from puma_fuzzy_ctc.simulation.drive import (DEFAULT_DT, DEFAULT_SUBSTEPS, EVENTS, N_STATE,
-                                             Drive, delayed_command, drive_tick)
+                                             Drive, delayed_command, drive_tick, drive_torque)
 
-__all__ = ['Plant']
+__all__ = ['Plant', 'ENGINES', 'resolve_engine']
+
+#: The plant's engines: the compiled closed form, or MuJoCo from the package's URDF.
+ENGINES = ('closed_form', 'mujoco')
+
+
+def resolve_engine(engine):
+    """Return None for the compiled closed form, else a MuJoCo engine object."""
+    if engine is None or (isinstance(engine, str) and engine == 'closed_form'):
+        return None
+    if isinstance(engine, str) and engine == 'mujoco':
+        from puma_fuzzy_ctc.simulation.mujoco_engine import MujocoEngine
+        return MujocoEngine()
+    if hasattr(engine, 'run_batch') and hasattr(engine, 'to_dict'):
+        return engine
+    raise UserError(f'engine must be one of {ENGINES} (or a MujocoEngine); got {engine!r}')
 
 
 class Plant:
@@ -33,6 +50,8 @@ class Plant:
         RK4 steps per tick (the same integrator as `simulate`).
     drive : Drive, optional
         Torque clamp, stops and hold law (default `Drive()`: the PUMA-560's limits).
+    engine : {'closed_form', 'mujoco'} or MujocoEngine
+        What integrates the arm (default the compiled closed form).
 
     Attributes
     ----------
@@ -46,7 +65,7 @@ class Plant:
     """
 
     def __init__(self, params=None, q0=(0.0, 0.0, 0.0), qd0=(0.0, 0.0, 0.0), dt=DEFAULT_DT,
-                 substeps=DEFAULT_SUBSTEPS, drive=None):
+                 substeps=DEFAULT_SUBSTEPS, drive=None, engine='closed_form'):
         p = as_param_array(params)
         if p.shape != (N_PARAMS,):
             raise UserError(f'plant params must be one parameter vector; got {p.shape}')
@@ -57,6 +76,7 @@ class Plant:
         self.params = p
         self.dt = float(dt)
         self.substeps = int(substeps)
+        self.engine = resolve_engine(engine)
         self.set_drive(Drive() if drive is None else drive)
         self._x = np.full(N_STATE, np.nan)
         self._x[0:3] = dyn._joint_array('q0', q0)
@@ -76,6 +96,9 @@ class Plant:
         self._d = drive.as_array()
         self._queue = np.zeros((drive.delay + 1, 3))
         self._queued = 0
+        if self.engine is not None:     # damping and ranges are the model's: recompile
+            self._mj = self.engine.model(self.params, drive, self.dt, self.substeps)
+            self._mj_data = self.engine.mujoco.MjData(self._mj)
 
     @property
     def q(self):
@@ -135,8 +158,16 @@ class Plant:
         return self._advance(True)
 
     def _advance(self, hold):
-        if not drive_tick(self._x, self._tau, hold, self.params, self._d, self.dt,
-                          self.substeps, self._xn, self.applied, self._events):
+        if self.engine is None:
+            ok = drive_tick(self._x, self._tau, hold, self.params, self._d, self.dt,
+                            self.substeps, self._xn, self.applied, self._events)
+        else:
+            drive_torque(self._x, self._tau, hold, self.params, self._d, self.applied,
+                         self._events)
+            ok = self.engine._step(self._mj, self._mj_data, self._x, self.applied, self._d,
+                                   self.drive.has_friction, self.substeps, self._xn,
+                                   self._events)
+        if not ok:
             raise FloatingPointError(f'plant state diverged at t = {self.t:.3f} s')
         self._x, self._xn = self._xn, self._x
         self.steps += 1

@@ -210,3 +210,22 @@ def test_core_imports_without_mujoco():
             'puma_fuzzy_ctc.evaluation.robustness; print("ok")')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
     assert out.stdout.strip() == 'ok', out.stderr
+
+
+def test_the_plant_stepper_with_mujoco_is_the_offline_run(engine):
+    """`Plant(engine=...)` (the plant node's core) steps exactly as `simulate` does."""
+    from puma_fuzzy_ctc.control import ComputedTorqueController
+    scn = load_scenario('step', duration=0.3)
+    offline = simulate(scn, 'pd', engine=engine)
+    ctrl = ComputedTorqueController('pd')
+    arm = Plant(q0=scn.q0, engine=engine)
+    for k in range(len(offline.t) - 1):
+        tau = ctrl.compute(arm.q.copy(), arm.qd.copy(), offline.q_ref[k], offline.qd_ref[k],
+                           offline.qdd_ref[k])
+        arm.step(tau)
+        np.testing.assert_array_equal(arm.q, offline.q[k + 1])
+
+
+def test_a_plant_node_engine_name_is_checked():
+    with pytest.raises(UserError, match=r"engine must be one of \('closed_form', 'mujoco'\)"):
+        Plant(engine='gazebo')
