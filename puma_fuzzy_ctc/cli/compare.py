@@ -51,6 +51,9 @@ def add_parser(sub):
                    help='override the scenarios\' duration, s')
     p.add_argument('--substeps', type=int, default=None,
                    help='RK4 steps per 1 ms control tick (default: 1, see docs/design.md)')
+    p.add_argument('--engine', default='closed_form', choices=('closed_form', 'mujoco'),
+                   help='the plant\'s engine: closed_form (default) or mujoco (MuJoCo from '
+                        'urdf/puma560.urdf; the draws then vary only its motor inertias)')
     p.add_argument('--json', default='', metavar='PATH',
                    help='write every setting and metric here (default: OUT/comparison.json)')
     p.add_argument('--out', default='results/compare', metavar='DIR',
@@ -87,7 +90,7 @@ def _run(args):
         gains_file=args.gains, duration=args.duration,
         substeps=DEFAULT_SUBSTEPS if args.substeps is None else args.substeps,
         scenario_file=args.scenario_file, rules_file=args.rules,
-        model_free=args.model_free, slope_match=args.slope_match)
+        model_free=args.model_free, slope_match=args.slope_match, engine=args.engine)
 
     def progress(text):
         print(f'  simulating {text} ...', file=sys.stderr, flush=True)
@@ -95,7 +98,7 @@ def _run(args):
     result = run_comparison(config, progress=progress)
     table = comparison_table(result)
     print(table)
-    md = ['# Comparison', '', table]
+    md = ['# Comparison', '', f'Plant engine: {config.engine}.', '', table]
     if result.monte_carlo:
         mc = monte_carlo_table(result)
         print()

@@ -44,6 +44,7 @@ class ComparisonConfig:
     rules_file: str = ''    # replaces the table of the fuzzy modes
     model_free: bool = False
     slope_match: str = 'axis'   # where the fuzzy defaults' Ku matches pd (control/gains.py)
+    engine: str = 'closed_form'     # the plant's engine (simulation/stepper.py ENGINES)
 
     def validate(self):
         for mode in self.modes:
@@ -124,7 +125,7 @@ def run_comparison(config, progress=None):
         for mode in config.modes:
             if progress:
                 progress(f'{name} {mode}')
-            law = {'rules': rules, 'model_free': config.model_free}
+            law = {'rules': rules, 'model_free': config.model_free, 'engine': config.engine}
             res = simulate(scn, mode, gains=gains[mode], plant=plants, model=pset.values,
                            torque_limits=config.torque_limits, dt=config.dt,
                            substeps=config.substeps, **law)
@@ -182,6 +183,7 @@ def result_to_json(result):
             'modes': list(cfg.modes),
             'scenarios': {k: s.to_dict() for k, s in result.scenarios.items()},
             'parameter_set': cfg.parameter_set,
+            'engine': cfg.engine,
             'controller_model': dict(zip(PARAM_NAMES, result.nominal.tolist())),
             'uncertain_plant': {'draw_seed': cfg.draw_seed,
                                 'distribution': 'uniform within value +/- range',
