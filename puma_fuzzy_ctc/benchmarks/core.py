@@ -40,6 +40,35 @@ def _skfuzzy_system(table):
     return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules), cache=False)
 
 
+def _mujoco_figures(scn, repeat):
+    """
+    Measure MuJoCo's speed beside the closed form's, same run (issue 21 item 5), sim s / wall s.
+
+    Closed loop: `simulate(..., engine='mujoco')`, one arm, 10 s (a Python loop around
+    MuJoCo's step). Open loop: 32 constant-torque rollouts of 10 s with MuJoCo's rollout
+    module on 1 and 2 threads. None where mujoco is not installed.
+    """
+    from puma_fuzzy_ctc.errors import UserError
+    from puma_fuzzy_ctc.simulation.simulate import simulate
+    try:
+        from puma_fuzzy_ctc.simulation.mujoco_engine import MujocoEngine
+        engine = MujocoEngine()
+    except UserError:
+        return {'mujoco_sim_10s_sim_s_per_s': None}
+    rounds = max(1, repeat // 3)
+    t_mj, _ = median_time(lambda: simulate(scn, 'lyapunov', engine=engine), repeat=rounds)
+    fig = {'mujoco_version': engine.mujoco.__version__,
+           'mujoco_sim_10s_sim_s_per_s': 10.0 / t_mj}
+    rng = np.random.default_rng(1)
+    q0 = rng.uniform(-0.5, 0.5, (32, 3))
+    tau = np.tile([5.0, -20.0, 5.0], (32, 1))
+    for threads in (1, 2):
+        t_roll, _ = median_time(lambda: engine.rollout(q0, tau, 10_000, threads=threads),
+                                repeat=rounds, warmup=0)
+        fig[f'mujoco_rollout_32x10s_{threads}thread_sim_s_per_s'] = 320.0 / t_roll
+    return fig
+
+
 def run(args=None):
     """Measure the core figures; returns a dict of results with the machine details."""
     from puma_fuzzy_ctc.control.laws import ComputedTorqueController
@@ -104,6 +133,8 @@ def run(args=None):
     t_pop, _ = median_time(lambda: simulate(scn, 'lyapunov', gains=gains), repeat=3)
     fig['sim_256x10s_wall_s'] = t_pop
     fig['sim_256x10s_sim_s_per_s'] = 2560.0 / t_pop
+
+    fig.update(_mujoco_figures(scn, repeat))
 
     out['targets'] = {}
     for name, (target, unit, sense) in TARGETS.items():

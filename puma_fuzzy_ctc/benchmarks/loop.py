@@ -49,6 +49,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from puma_fuzzy_ctc.benchmarks.engines import engine_runs, engine_targets
 from puma_fuzzy_ctc.benchmarks.load import Background, cpu_times, steal_share
 from puma_fuzzy_ctc.benchmarks.loop_report import markdown
 from puma_fuzzy_ctc.wire import CONTROLLER_STATUS, PLANT_STATUS
@@ -110,7 +111,7 @@ def _f(values, key):
         return float('nan')
 
 
-def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
+def _realtime(tmp, duration, domain_id, priority, tag, echo=False, engine='closed_form'):
     """One realtime run with the recorder (and the echo); the nodes' figures and the bag's."""
     from puma_fuzzy_ctc.benchmarks.echo import ECHO_TOPIC
     from puma_fuzzy_ctc.benchmarks.loop_record import record_figures
@@ -122,6 +123,7 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
         extra = [NodeSpec('echo', [sys.executable, '-m', 'puma_fuzzy_ctc.benchmarks.echo'],
                           {'executor': 'events'}, subscribes_states=True)]
         plant_parameters = {'probe_topic': ECHO_TOPIC}
+    plant_parameters.update({} if engine == 'closed_form' else {'engine': engine})
     load0 = _load()
     with _Steal() as steal:
         out = _retry(lambda attempt: run_graph(
@@ -271,6 +273,8 @@ def run(args):
         runs['realtime_default'] = _realtime(tmp, duration, None, priority, 'default', echo)
         if priority > 0:
             runs['pair_fifo_after'] = _pair(pair_s, pair_dom, priority)
+        runs.update(engine_runs(args, lambda e: _realtime(tmp, duration, None, priority,
+                                                          f'default_{e}', echo, e)))
         # lockstep's floor: the answers through a callback, normal scheduling (as lockstep)
         runs['pair_callback'] = _pair(pair_s, pair_dom, 0, 'callback')
         runs['lockstep'] = _lockstep(tmp, lock_s, None)
@@ -322,6 +326,7 @@ def run(args):
         value = ratios['quiet'][key]
         targets[key] = {'value': value, 'target': target, 'unit': 'x', 'sense': 'max',
                         'met': target_met(value, target, 'max')}
+    targets.update(engine_targets(runs, target_met))
     for tag, d in degradation.items():
         targets[f'missed_share_{tag}'] = {'value': d['missed_run'], 'target': d['bound'],
                                           'unit': 'points', 'sense': 'max', 'met': d['met']}
@@ -332,7 +337,8 @@ def run(args):
                          'idle_spin_processes': spin_n, 'burst_load_shares': shares,
                          'thread_priority_default_run': priority, 'mode': 'lyapunov',
                          'scenario_realtime': 'ramp', 'scenario_lockstep': 'step',
-                         'recorder': True, 'echo': echo, 'loadavg_1min_at_end': _load()}}
+                         'recorder': True, 'echo': echo, 'loadavg_1min_at_end': _load(),
+                         'engine_extra_run': getattr(args, 'engine', 'closed_form')}}
 
 
 def main(argv=None):
@@ -358,6 +364,8 @@ def main(argv=None):
     parser.add_argument('--echo', action='store_true',
                         help='run the echo node beside the controller (the plant then has a '
                              'reader and a subscription more)')
+    parser.add_argument('--engine', default='closed_form', choices=('closed_form', 'mujoco'),
+                        help='also the default run on this plant engine (engines.py)')
     parser.add_argument('--out', default='', help='write the Markdown tables here')
     parser.add_argument('--json', default='', help='write every figure as JSON here')
     args = parser.parse_args(argv)

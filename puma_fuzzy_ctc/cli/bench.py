@@ -24,6 +24,8 @@ def add_parser(sub):
     p.add_argument('--duration', type=float, default=None,
                    help='run length of timed loop suites, s (suite default when omitted)')
     p.add_argument('--json', default='', metavar='PATH', help='also write results as JSON')
+    p.add_argument('--engine', default='closed_form', choices=('closed_form', 'mujoco'),
+                   help='loop: also run the default run with the plant on this engine')
     p.set_defaults(func=_run)
 
 

@@ -252,6 +252,31 @@ class MujocoEngine:
             out[k + 1] = x[0:6]
         return out[:, 0:3], out[:, 3:6]
 
+    def rollout(self, q0, tau, n_ticks, p=None, dt=1e-3, threads=1):
+        """
+        Open-loop batch under constant torques with MuJoCo's rollout module (threads).
+
+        No drive: no clamp, stops or friction (the speed figure of `bench core`; equal to
+        `free_motion` with ``Drive.unlimited()``). ``q0``, ``tau``: shape (n, 3). Returns
+        q of shape (n, n_ticks, 3), the state after each tick.
+        """
+        from mujoco import rollout as mj_rollout
+        from puma_fuzzy_ctc.model.params import as_param_array
+        mj = self.mujoco
+        m = self.model(as_param_array(p), Drive.unlimited(), dt, 1)
+        q0, tau = np.atleast_2d(q0).astype(float), np.atleast_2d(tau).astype(float)
+        datas = [mj.MjData(m) for _ in range(max(1, int(threads)))]
+        spec = mj.mjtState.mjSTATE_FULLPHYSICS
+        state0 = np.empty((q0.shape[0], mj.mj_stateSize(m, spec)))
+        for b in range(q0.shape[0]):
+            datas[0].qpos[:], datas[0].qvel[:] = q0[b], 0.0
+            mj.mj_getState(m, datas[0], state0[b], spec)
+        control = np.ascontiguousarray(np.repeat(tau[:, None, :], n_ticks, axis=1))
+        state, _ = mj_rollout.rollout(m, datas, state0, control, nstep=n_ticks,
+                                      control_spec=mj.mjtState.mjSTATE_QFRC_APPLIED)
+        first = 1           # FULLPHYSICS: time, then qpos
+        return state[:, :, first:first + 3]
+
     def _model_from_record(self, pb, d, dt, substeps):
         """`model` for a drive given as its compiled record (as `run_batch` receives it)."""
         drive = Drive(torque_limits=tuple(d[0:3]), position_lower=tuple(d[3:6]),

@@ -229,3 +229,13 @@ def test_the_plant_stepper_with_mujoco_is_the_offline_run(engine):
 def test_a_plant_node_engine_name_is_checked():
     with pytest.raises(UserError, match=r"engine must be one of \('closed_form', 'mujoco'\)"):
         Plant(engine='gazebo')
+
+
+def test_rollout_is_free_motion_without_a_drive(engine):
+    """MuJoCo's rollout module (the bench's batch) steps exactly as `free_motion` does."""
+    tau = np.array([[5.0, -20.0, 5.0], [-3.0, 10.0, 0.0]])
+    q0 = np.array([[0.0, -1.0, 1.0], [0.2, 0.0, 0.5]])
+    q_r = engine.rollout(q0, tau, 200, threads=2)
+    for b in range(2):
+        q_f, _ = engine.free_motion(tau[b], 200, q0=q0[b], drive=Drive.unlimited())
+        np.testing.assert_array_equal(q_r[b], q_f[1:])
