@@ -11,8 +11,9 @@ form's; the engine is the only thing that differs. Choices, each for that reason
 
 - the motor inertias Im1..Im3 of the plant's parameter vector are the joints' armature
   (URDF cannot carry them);
-- the joint ranges are set to the drive's stops, and MuJoCo's own soft limit constraint is
-  disabled: the drive's inelastic stops act, as on the closed form;
+- the joint ranges are set to the drive's stops, and MuJoCo's own soft limit constraint
+  (its whole constraint solver: the URDF has no collision geometry) is disabled: the
+  drive's inelastic stops act, as on the closed form;
 - viscous friction is MuJoCo's joint damping (inside its RK4); the smoothed Coulomb torque
   is evaluated at the tick's start and held over the tick (MuJoCo's ``frictionloss`` is
   symmetric and a constraint; Corke's values are not symmetric);
@@ -143,7 +144,10 @@ class MujocoEngine:
         m = copy.copy(self._base)      # compiled once, in the constructor
         m.opt.timestep = dt / substeps
         m.opt.integrator = mj.mjtIntegrator.mjINT_RK4
+        # no constraint at all (the drive's stops act; the URDF has no collision geometry):
+        # the solver's bookkeeping alone cost 2-3x the step (measured, docs/drive.md)
         m.opt.disableflags |= int(mj.mjtDisableBit.mjDSBL_LIMIT)
+        m.opt.disableflags |= int(mj.mjtDisableBit.mjDSBL_CONSTRAINT)
         m.dof_armature[:] = np.asarray(p, dtype=float)[list(ARMATURE_INDEX)]
         m.dof_damping[:] = drive.viscous
         m.jnt_range[:] = np.column_stack([drive.position_lower, drive.position_upper])
