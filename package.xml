@@ -39,7 +39,9 @@
 
   <!-- Python packages (rosdep keys of ros/rosdistro's rosdep/python.yaml; rosbags has
        only the pip key python3-rosbags-pip). zstandard and lz4 are imported only to read
-       MCAP chunks compressed that way (bags/mcap_scan.py; the recorder writes none). -->
+       MCAP chunks compressed that way (bags/mcap_scan.py; the recorder writes none).
+       mujoco is imported only for the MuJoCo plant engine (simulation/mujoco_engine.py,
+       engine: mujoco); requirements-core.txt installs it with pip. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
