@@ -15,6 +15,7 @@
     rate_hz: 1000.0
     # substeps: RK4 steps per tick; default DEFAULT_SUBSTEPS of simulation/drive.py, the
     # offline simulation's too (docs/drive.md)
+    engine: closed_form        # closed_form | mujoco (MuJoCo from urdf/puma560.urdf, docs/drive.md)
     parameter_set: armstrong1986
     uncertainty_seed: -1       # -1: nominal constants; else a seeded draw within the ranges
     initial_position: [0.0, 0.0, 0.0]
