@@ -232,7 +232,7 @@ def test_a_plant_node_engine_name_is_checked():
 
 
 def test_rollout_is_free_motion_without_a_drive(engine):
-    """MuJoCo's rollout module (the bench's batch) steps exactly as `free_motion` does."""
+    """The rollout module of MuJoCo (the bench's batch) steps exactly as `free_motion`."""
     tau = np.array([[5.0, -20.0, 5.0], [-3.0, 10.0, 0.0]])
     q0 = np.array([[0.0, -1.0, 1.0], [0.2, 0.0, 0.5]])
     q_r = engine.rollout(q0, tau, 200, threads=2)
