@@ -12,7 +12,7 @@ from pathlib import Path
 
 import yaml
 
-from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.errors import UserError, yaml_problem
 from puma_fuzzy_ctc.resources import config_path
 from puma_fuzzy_ctc.simulation.drive import Drive
 from puma_fuzzy_ctc.simulation.sensor import Sensor
@@ -76,9 +76,7 @@ def load_real_arm(name=DEFAULT_REAL_ARM):
         raise UserError(f'cannot read the real-arm file {path}; give a file of config/ '
                         f'(e.g. {DEFAULT_REAL_ARM}) or a path') from None
     except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f' at line {mark.line + 1}' if mark else ''
-        raise UserError(f'{path} is not valid YAML{where}; fix the file') from None
+        raise UserError(yaml_problem(f'real-arm file {str(path)!r}', exc)) from None
     if not isinstance(data, dict):
         raise UserError(f'{path}: expected a mapping with friction, sensor, delay, payload')
     unknown = set(data) - {'friction', 'sensor', 'delay', 'payload'}

@@ -15,6 +15,7 @@ from puma_fuzzy_ctc.model import dynamics as dyn
 from puma_fuzzy_ctc.model.params import N_PARAMS, as_param_array
 from puma_fuzzy_ctc.simulation.drive import (DEFAULT_DT, DEFAULT_SUBSTEPS, EVENTS, N_STATE,
                                              Drive, delayed_command, drive_tick, drive_torque)
+from puma_fuzzy_ctc.simulation.tick import check_tick
 
 __all__ = ['Plant', 'ENGINES', 'resolve_engine']
 
@@ -69,13 +70,8 @@ class Plant:
         p = as_param_array(params)
         if p.shape != (N_PARAMS,):
             raise UserError(f'plant params must be one parameter vector; got {p.shape}')
-        if not (np.isfinite(dt) and dt > 0):
-            raise UserError(f'dt must be > 0; got {dt}')
-        if int(substeps) != substeps or substeps < 1:
-            raise UserError(f'substeps must be a positive integer; got {substeps}')
         self.params = p
-        self.dt = float(dt)
-        self.substeps = int(substeps)
+        self.dt, self.substeps = check_tick(dt, substeps)
         self.engine = resolve_engine(engine)
         self.set_drive(Drive() if drive is None else drive)
         self._x = np.full(N_STATE, np.nan)

@@ -123,6 +123,11 @@ def test_real_arm_file_errors_are_one_line(tmp_path):
         load_real_arm(bad)
     with pytest.raises(UserError, match=r'cannot read the real-arm file'):
         load_real_arm(tmp_path / 'missing.yaml')
+    bad.write_text('friction: [1, 2\n')
+    with pytest.raises(UserError, match=r"real-arm file '.*arm\.yaml' is not valid YAML at "
+                                        r'line \d+, column \d+') as e:
+        load_real_arm(bad)
+    assert '\n' not in str(e.value)
 
 
 def test_the_shipped_set_loads_and_has_sources():
