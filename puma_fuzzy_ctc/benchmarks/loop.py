@@ -101,6 +101,7 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False, engine='close
     """One realtime run with the recorder (and the echo); the nodes' figures and the bag's."""
     from puma_fuzzy_ctc.benchmarks.echo import ECHO_TOPIC
     from puma_fuzzy_ctc.benchmarks.loop_record import record_figures
+    from puma_fuzzy_ctc.benchmarks.viewer_client import viewer_figures, viewer_for
     from puma_fuzzy_ctc.control.reference import load_scenario
     from puma_fuzzy_ctc.graph.launcher import NodeSpec, run_graph
     scenario = load_scenario('ramp', duration=duration)
@@ -111,7 +112,7 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False, engine='close
         plant_parameters = {'probe_topic': ECHO_TOPIC}
     plant_parameters.update({} if engine == 'closed_form' else {'engine': engine})
     load0 = _load()
-    with _Steal() as steal:
+    with _Steal() as steal, viewer_for(_FOXGLOVE_PORT[0], extra) as viewer:
         out = _retry(lambda attempt: run_graph(
             Path(tmp) / f'rt_{tag}_{attempt}', 'lyapunov', scenario, duration, 'realtime',
             domain_id=domain_id, extra_nodes=extra, fifo_priority=priority,
@@ -149,7 +150,12 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False, engine='close
            if n != 'machine_total'},
     }
     fig.update(record_figures(out.bag, steps=int(round(sim / 1e-3)) if sim else None))
+    fig.update(viewer_figures(viewer))
     return fig
+
+
+#: ``--foxglove PORT``: every realtime run with the live view and a subscribed viewer.
+_FOXGLOVE_PORT = [None]
 
 
 def _retry(start, attempts=3):
@@ -244,6 +250,7 @@ def run(args):
     spin_n = int(getattr(args, 'idle_spin', 0) or 0)
     priority = int(getattr(args, 'priority', 50))
     echo = bool(getattr(args, 'echo', False))
+    _FOXGLOVE_PORT[0] = getattr(args, 'foxglove', None)
     info = machine_details()
     pair_dom = 150 + os.getpid() % 80
     runs = {}
@@ -324,7 +331,8 @@ def run(args):
                          'thread_priority_default_run': priority, 'mode': 'lyapunov',
                          'scenario_realtime': 'ramp', 'scenario_lockstep': 'step',
                          'recorder': True, 'echo': echo, 'loadavg_1min_at_end': _load(),
-                         'engine_extra_run': getattr(args, 'engine', 'closed_form')}}
+                         'engine_extra_run': getattr(args, 'engine', 'closed_form'),
+                         'foxglove_view_port': _FOXGLOVE_PORT[0]}}
 
 
 def main(argv=None):
@@ -352,6 +360,10 @@ def main(argv=None):
                              'reader and a subscription more)')
     parser.add_argument('--engine', default='closed_form', choices=('closed_form', 'mujoco'),
                         help='also the default run on this plant engine (engines.py)')
+    parser.add_argument('--foxglove', type=int, nargs='?', const=8765, default=None,
+                        metavar='PORT',
+                        help='every realtime run with the live view (foxglove_view) on PORT '
+                             '(default 8765) and a viewer subscribed to all its channels')
     parser.add_argument('--out', default='', help='write the Markdown tables here')
     parser.add_argument('--json', default='', help='write every figure as JSON here')
     args = parser.parse_args(argv)
