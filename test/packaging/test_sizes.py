@@ -26,7 +26,7 @@ KNOWN_LONG_FUNCTIONS = {
     'benchmarks/analyze.py': 'write_bag', 'benchmarks/bare_pair.py': '_publisher',
     'benchmarks/core.py': 'run', 'cli/tune.py': '_run',
 }
-KNOWN_LONG_MODULES = {'bags/cdr.py', 'nodes/plant.py', 'simulation/drive.py'}
+KNOWN_LONG_MODULES = {'bags/cdr.py', 'nodes/plant.py'}
 
 
 def _cases(known):
