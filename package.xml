@@ -41,7 +41,10 @@
        only the pip key python3-rosbags-pip). zstandard and lz4 are imported only to read
        MCAP chunks compressed that way (bags/mcap_scan.py; the recorder writes none).
        mujoco is imported only for the MuJoCo plant engine (simulation/mujoco_engine.py,
-       engine: mujoco); requirements-core.txt installs it with pip. -->
+       engine: mujoco); requirements-core.txt installs it with pip. foxglove (the Foxglove
+       SDK) is imported only by the live view (nodes/foxglove_view.py), and websockets only
+       by the live view's benchmark client (benchmarks/viewer_client.py);
+       requirements-core.txt installs both with pip. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
