@@ -83,7 +83,7 @@ def test_another_mode_gives_what_if_torques_and_a_plot(lockstep_bag, tmp_path):
     fig, res = _replay(lockstep_bag, tmp_path, 73, '--mode', 'pd')
     assert fig['mode'] == 'pd' and fig['commands_compared'] > 200
     assert max(fig['max_abs_difference_nm']) > 1.0     # pd's law is not flc's
-    png = next((tmp_path / 'out_143').glob('*_torques.png'))
+    png = next((tmp_path / 'out_73').glob('*_torques.png'))
     assert png.read_bytes()[:4] == b'\x89PNG'
     assert 'largest difference per joint' in res.stdout
 
