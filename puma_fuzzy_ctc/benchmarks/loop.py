@@ -48,6 +48,7 @@ import tempfile
 from pathlib import Path
 from types import SimpleNamespace
 
+from puma_fuzzy_ctc.benchmarks.engines import engine_runs, engine_targets
 from puma_fuzzy_ctc.benchmarks.load import Background, cpu_times, steal_share
 from puma_fuzzy_ctc.benchmarks.loop_report import main, markdown
 from puma_fuzzy_ctc.machine import machine_details
@@ -96,7 +97,7 @@ def _f(values, key):
         return float('nan')
 
 
-def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
+def _realtime(tmp, duration, domain_id, priority, tag, echo=False, engine='closed_form'):
     """One realtime run with the recorder (and the echo); the nodes' figures and the bag's."""
     from puma_fuzzy_ctc.benchmarks.echo import ECHO_TOPIC
     from puma_fuzzy_ctc.benchmarks.loop_record import record_figures
@@ -109,6 +110,7 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
         extra = [NodeSpec('echo', [sys.executable, '-m', 'puma_fuzzy_ctc.benchmarks.echo'],
                           {'executor': 'events'}, subscribes_states=True)]
         plant_parameters = {'probe_topic': ECHO_TOPIC}
+    plant_parameters.update({} if engine == 'closed_form' else {'engine': engine})
     load0 = _load()
     with _Steal() as steal, viewer_for(_FOXGLOVE_PORT[0], extra) as viewer:
         out = _retry(lambda attempt: run_graph(
@@ -251,7 +253,7 @@ def _settings(args):
         priority=int(getattr(args, 'priority', 50)),
         echo=bool(getattr(args, 'echo', False)),
         shares=list(getattr(args, 'burst_load', None) or []),
-        pair_dom=150 + os.getpid() % 80)
+        pair_dom=150 + os.getpid() % 80, args=args)
 
 
 def _quiet_runs(tmp, s, runs):
@@ -267,6 +269,8 @@ def _quiet_runs(tmp, s, runs):
                                          s.echo)
     if s.priority > 0:
         runs['pair_fifo_after'] = _pair(s.pair_s, s.pair_dom, s.priority)
+    runs.update(engine_runs(s.args, lambda e: _realtime(tmp, s.duration, None, s.priority,
+                                                        f'default_{e}', s.echo, e)))
     # lockstep's floor: the answers through a callback, normal scheduling (as lockstep)
     runs['pair_callback'] = _pair(s.pair_s, s.pair_dom, 0, 'callback')
     runs['lockstep'] = _lockstep(tmp, s.lock_s, None)
@@ -310,7 +314,7 @@ def _all_ratios(runs, s):
     return ratios
 
 
-def _targets(figures, ratios, degradation):
+def _targets(figures, ratios, degradation, runs):
     targets = {}
     for key, (target, unit, sense) in TARGETS.items():
         value = figures[key]
@@ -322,6 +326,7 @@ def _targets(figures, ratios, degradation):
         value = ratios['quiet'][key]
         targets[key] = {'value': value, 'target': target, 'unit': 'x', 'sense': 'max',
                         'met': target_met(value, target, 'max')}
+    targets.update(engine_targets(runs, target_met))
     for tag, d in degradation.items():
         targets[f'missed_share_{tag}'] = {'value': d['missed_run'], 'target': d['bound'],
                                           'unit': 'points', 'sense': 'max', 'met': d['met']}
@@ -345,7 +350,7 @@ def run(args):
         from puma_fuzzy_ctc.benchmarks.burst import degradation as _degradation
         degradation = _degradation(runs, s.shares)
     return {'machine': info, 'figures': figures,
-            'targets': _targets(figures, ratios, degradation), 'ratios': ratios,
+            'targets': _targets(figures, ratios, degradation, runs), 'ratios': ratios,
             'runs': runs, 'degradation': degradation,
             'settings': {'realtime_duration_s': s.duration, 'pair_duration_s': s.pair_s,
                          'lockstep_duration_s': s.lock_s,
@@ -354,7 +359,8 @@ def run(args):
                          'thread_priority_default_run': s.priority, 'mode': 'lyapunov',
                          'scenario_realtime': 'ramp', 'scenario_lockstep': 'step',
                          'recorder': True, 'echo': s.echo, 'loadavg_1min_at_end': _load(),
-                         'foxglove_view_port': _FOXGLOVE_PORT[0]}}
+                         'foxglove_view_port': _FOXGLOVE_PORT[0],
+                         'engine_extra_run': getattr(args, 'engine', 'closed_form')}}
 
 
 if __name__ == '__main__':

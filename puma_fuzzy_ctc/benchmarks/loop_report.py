@@ -94,6 +94,8 @@ def main(argv=None):
     parser.add_argument('--idle-spin', type=int, default=0,
                         help='also run the default run and the FIFO pair with this many '
                              'SCHED_IDLE busy loops (default 0)')
+    parser.add_argument('--engine', default='closed_form', choices=('closed_form', 'mujoco'),
+                        help='also the default run on this plant engine (engines.py)')
     parser.add_argument('--burst-load', type=float, nargs='*', default=[], metavar='SHARE',
                         help='also run the FIFO pair and the default run under a burst load '
                              'taking SHARE %% of every CPU (puma-fuzzy-ctc load), each share '

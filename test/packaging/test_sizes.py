@@ -26,7 +26,7 @@ KNOWN_LONG_FUNCTIONS = {
     'benchmarks/analyze.py': 'write_bag', 'benchmarks/bare_pair.py': '_publisher',
     'benchmarks/core.py': 'run', 'cli/tune.py': '_run',
 }
-KNOWN_LONG_MODULES = {'simulation/drive.py'}
+KNOWN_LONG_MODULES = {'graph/schema.py'}   # 406 after the engine (mujoco) and loopcore parameters
 
 
 def _cases(known):
