@@ -1,4 +1,9 @@
-"""``puma-fuzzy-ctc study``: seeded studies of tuned controllers (tuning/studies.py)."""
+"""
+``puma-fuzzy-ctc study``: seeded studies of tuned controllers.
+
+Parsing and file writing only: the studies are `tuning.studies` (tuning and measuring) and
+`tuning.reports` (studies of given gains, and the Markdown of every study).
+"""
 
 import json
 import sys
@@ -7,11 +12,13 @@ from pathlib import Path
 from puma_fuzzy_ctc.cli.main import output_directory
 from puma_fuzzy_ctc.control.modes import MODES
 from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.tuning.reports import (effort_markdown, robustness_markdown,
+                                           table2_markdown, tables_markdown)
 
 __all__ = ['add_parser', 'tables_markdown', 'table2_markdown', 'robustness_markdown',
            'effort_markdown']
 
-STUDIES = ('lyapunov-tables', 'table2', 'robustness', 'effort')
+STUDIES = ('lyapunov-tables', 'table2', 'robustness', 'effort', 'stability')
 
 
 def add_parser(sub):
@@ -25,10 +32,20 @@ def add_parser(sub):
                     'seed and report the mean and the spread over the seeds; table2 also '
                     'writes table2_gains.yaml (each mode\'s lowest-cost seed). robustness: '
                     'the gains of --gains under joint friction, sensor noise and delay. '
-                    'effort: the modes scaled to the same RMS torque.')
+                    'effort: the modes scaled to the same RMS torque. stability: from a grid '
+                    'of initial errors per joint, which runs converge with the torque '
+                    'limits, each mode.')
     p.add_argument('study', choices=STUDIES, help='which study')
-    p.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2],
-                   help='tuner seeds (default: 0 1 2)')
+    p.add_argument('--seeds', type=int, nargs='+', default=list(range(8)),
+                   help='tuner seeds (default: 0..7; the paired Wilcoxon verdicts need at '
+                        'least 6)')
+    p.add_argument('--test', choices=('wilcoxon', 'paired_t'), default='wilcoxon',
+                   help='paired two-sided test of the verdicts (default wilcoxon)')
+    p.add_argument('--alpha', type=float, default=0.05, help='level of the test (default 0.05)')
+    p.add_argument('--open-rounds', type=int, default=0, metavar='N',
+                   help='table2, lyapunov-tables: up to N rounds of widening every bound a '
+                        'tuned gain of any seed lies within 2 %% of (x4), re-tuning that mode '
+                        '(default 0)')
     p.add_argument('--population', type=int, default=36, help='lattice sites (default 36)')
     p.add_argument('--generations', type=int, default=20, help='generations (default 20)')
     p.add_argument('--b', type=float, default=1.9, help='temptation b (default 1.9)')
@@ -45,169 +62,68 @@ def add_parser(sub):
                         'table2_gains.yaml); modes it lacks use the defaults')
     p.add_argument('--noise-seeds', type=int, nargs='+', default=[0, 1, 2],
                    help='robustness: seeds of the sensor noise (default: 0 1 2)')
+    p.add_argument('--errors', type=float, nargs='+',
+                   default=[-2.3, -1.8, -1.2, -0.6, -0.1, 0.0, 0.1, 0.6, 1.2, 1.8, 2.3],
+                   help='stability: initial errors of one joint at a time, rad (must hold 0)')
+    p.add_argument('--duration', type=float, default=4.0,
+                   help='stability: run length, s (default 4)')
     p.add_argument('--out', default='results/study', metavar='DIR',
                    help='directory for <study>.json and <study>.md (default results/study)')
     p.set_defaults(func=_run)
 
 
-def _cell(stats, j):
-    return f'{stats["mean"][j]:.4g} ± {stats["std"][j]:.2g}'
+def _write_best_gains(path, result):
+    """Write a table2 result's gains file (`tuning.reports.best_gains_yaml`)."""
+    from puma_fuzzy_ctc.tuning.reports import best_gains_yaml
+    Path(path).write_text(best_gains_yaml(result))
 
 
-def tables_markdown(result):
-    """Render the Lyapunov-tables study per link: default IAE, tuned mean ± spread."""
-    from puma_fuzzy_ctc.evaluation.tables import markdown_table
-    head = ['scenario', 'plant', 'table'] + [f'default IAE link {j + 1}' for j in range(3)] \
-        + [f'tuned IAE link {j + 1} (mean ± sd)' for j in range(3)]
-    rows = []
-    scenarios = result['settings']['scenarios']
-    for name in scenarios:
-        for case in ('nominal', 'uncertain'):
-            for table, entry in result['tables'].items():
-                d = entry['default'][name][case]
-                t = entry['tuned']['summary'][name][case]
-                rows.append([name, case, table] + [f'{d[j]:.4g}' for j in range(3)]
-                            + [_cell(t, j) for j in range(3)])
-    return markdown_table(head, rows)
+def _settings(args):
+    from puma_fuzzy_ctc.tuning.studies import StudySettings
+    return StudySettings(seeds=tuple(args.seeds), population=args.population,
+                         generations=args.generations, b=args.b, draws=args.draws,
+                         draw_seed=args.draw_seed, pd_box=args.pd_box, test=args.test,
+                         alpha=args.alpha, open_rounds=args.open_rounds).validate()
 
 
-def table2_markdown(result):
-    """Render the paper's Table 2 shape: IAE per link, mean ± spread, and the ranking."""
-    from puma_fuzzy_ctc.evaluation.tables import markdown_table
-    head = ['scenario', 'plant', 'mode'] + [f'IAE link {j + 1} (mean ± sd)' for j in range(3)]
-    rows = []
-    for name in result['settings']['scenarios']:
-        for case in ('nominal', 'uncertain'):
-            for mode, entry in result['modes'].items():
-                s = entry['summary'][name][case]
-                rows.append([name, case, mode] + [_cell(s, j) for j in range(3)])
-            rows.append([name, case, 'ranking'] + result['ranking'][name][case])
-    return markdown_table(head, rows)
+def _study(args, out, progress):
+    """Run the chosen study; returns (result, Markdown)."""
+    from puma_fuzzy_ctc.tuning import reports
+    from puma_fuzzy_ctc.tuning.studies import lyapunov_tables_study, table2_study
+    if args.study == 'lyapunov-tables':
+        result = lyapunov_tables_study(_settings(args), progress=progress)
+        return result, reports.tables_markdown(result)
+    if args.study == 'table2':
+        result = table2_study(_settings(args), modes=tuple(args.modes), progress=progress)
+        _write_best_gains(out / 'table2_gains.yaml', result)
+        return result, reports.table2_markdown(result)
+    if args.gains and not Path(args.gains).is_file():
+        raise UserError(f'gains file {args.gains!r} does not exist; run `puma-fuzzy-ctc study '
+                        f'table2` (it writes table2_gains.yaml) or drop --gains')
+    if args.study == 'robustness':
+        result = reports.robustness_study(args.gains, args.noise_seeds, progress)
+        return result, reports.robustness_markdown(result)
+    if args.study == 'effort':
+        result = reports.effort_study(args.gains, progress)
+        return result, reports.effort_markdown(result)
+    result = reports.stability_study(args.gains, args.errors, args.duration, progress)
+    return result, reports.stability_markdown(result)
 
 
 def _run(args):
-    from puma_fuzzy_ctc.tuning.studies import (StudySettings, lyapunov_tables_study,
-                                               table2_study)
     out = output_directory(args.out)
-    settings = StudySettings(seeds=tuple(args.seeds), population=args.population,
-                             generations=args.generations, b=args.b, draws=args.draws,
-                             draw_seed=args.draw_seed, pd_box=args.pd_box).validate()
 
     def progress(text):
         print(f'  {text} ...', file=sys.stderr, flush=True)
 
-    if args.study == 'lyapunov-tables':
-        result = lyapunov_tables_study(settings, progress=progress)
-        text = tables_markdown(result)
-    elif args.study == 'table2':
-        result = table2_study(settings, modes=tuple(args.modes), progress=progress)
-        text = table2_markdown(result)
-        _write_best_gains(out / 'table2_gains.yaml', result)
-    elif args.study == 'robustness':
-        result = _robustness(args, progress)
-        text = robustness_markdown(result)
-    else:
-        result = _effort(args, progress)
-        text = effort_markdown(result)
+    result, text = _study(args, out, progress)
+    if result.get('verdicts'):
+        from puma_fuzzy_ctc.tuning.reports import verdicts_markdown
+        text += '\n\nPaired verdicts (' + result['settings']['verdict_rule'] + '):\n\n' \
+            + verdicts_markdown(result['verdicts'])
     stem = args.study.replace('-', '_')
     print(text)
     (out / f'{stem}.md').write_text(text + '\n')
     (out / f'{stem}.json').write_text(json.dumps(result, indent=1))
     print(f'\nwrote {out / (stem + ".json")} and {out / (stem + ".md")}', file=sys.stderr)
     return 0
-
-
-def _gains_by_mode(path):
-    from puma_fuzzy_ctc.control import default_gains, load_gains
-    if path and not Path(path).is_file():
-        raise UserError(f'gains file {path!r} does not exist; run `puma-fuzzy-ctc study '
-                        f'table2` (it writes table2_gains.yaml) or drop --gains')
-    out = {}
-    for mode in MODES:
-        out[mode] = default_gains(mode)
-        if path:
-            try:
-                out[mode] = load_gains(path, mode)
-            except UserError as exc:
-                if 'has no gains for mode' not in str(exc):
-                    raise
-    return out
-
-
-def _write_best_gains(path, result):
-    import yaml
-    best = {}
-    for mode, entry in result['modes'].items():
-        seed, g = min(entry['gains'].items(), key=lambda kv: kv[1]['cost'])
-        best[mode] = {k: g[k] for k in ('kp', 'kd', 'ku')}
-        best[mode]['seed'] = int(seed)
-    text = yaml.safe_dump({'tuner': 'puma-fuzzy-ctc study table2 (lowest-cost seed per mode)',
-                           'settings': result['settings'],
-                           'gains': {m: {k: v for k, v in g.items() if k != 'seed'}
-                                     for m, g in best.items()},
-                           'seeds': {m: g['seed'] for m, g in best.items()}},
-                          sort_keys=False)
-    path.write_text(text)
-
-
-def _robustness(args, progress):
-    from puma_fuzzy_ctc.control import load_scenario
-    from puma_fuzzy_ctc.evaluation.robustness import robustness_table
-    gains = _gains_by_mode(args.gains)
-    if progress:
-        progress('simulating the conditions')
-    rows = robustness_table(gains, [load_scenario(s) for s in ('step', 'ramp')],
-                            noise_seeds=tuple(args.noise_seeds))
-    return {'settings': {'gains_file': args.gains or None,
-                         'gains': {m: g.to_dict() for m, g in gains.items()},
-                         'noise_seeds': list(args.noise_seeds), 'scenarios': ['step', 'ramp'],
-                         'plant': 'nominal constants', 'substeps': 4},
-            'rows': rows}
-
-
-def robustness_markdown(result):
-    """Render the robustness table: IAE per link per condition and mode (mean ± sd)."""
-    from puma_fuzzy_ctc.evaluation.tables import markdown_table
-    head = ['scenario', 'condition', 'mode'] + [f'IAE link {j + 1}' for j in range(3)] \
-        + ['IAE sum']
-    rows = []
-    for r in result['rows']:
-        cells = [f'{m:.4g}' + (f' ± {s:.1g}' if r['runs'] > 1 else '')
-                 for m, s in zip(r['iae_mean'], r['iae_std'])]
-        rows.append([r['scenario'], r['condition'], r['mode']] + cells
-                    + [f'{sum(r["iae_mean"]):.4g}' + (' (diverged)' if r['diverged'] else '')])
-    return markdown_table(head, rows)
-
-
-def _effort(args, progress):
-    from puma_fuzzy_ctc.control import load_scenario
-    from puma_fuzzy_ctc.evaluation.effort import equal_effort
-    gains = _gains_by_mode(args.gains)
-    out = {'settings': {'gains_file': args.gains or None,
-                        'gains': {m: g.to_dict() for m, g in gains.items()},
-                        'effort': 'sqrt(sum over links of RMS torque^2), N m; target: pd',
-                        'scale': 'pd: Kp, Kd x c; fuzzy: Ku x c'}, 'scenarios': {}}
-    for name in ('step', 'ramp'):
-        if progress:
-            progress(f'{name}: scaling to equal effort')
-        out['scenarios'][name] = equal_effort(load_scenario(name), MODES, gains)
-    return out
-
-
-def effort_markdown(result):
-    """Render the equal-effort table: scale, effort and IAE per link of each mode."""
-    from puma_fuzzy_ctc.evaluation.tables import markdown_table
-    head = ['scenario', 'mode', 'effort at own gains [N m]', 'scale c', 'effort [N m]'] \
-        + [f'IAE link {j + 1}' for j in range(3)] + ['IAE sum']
-    rows = []
-    for name, res in result['scenarios'].items():
-        for mode, m in res['modes'].items():
-            if m['c'] is None:
-                lo, hi = m['reachable']
-                rows.append([name, mode, f'{m["own"]:.4g}', '-',
-                             f'unreachable ({lo:.4g}..{hi:.4g})', '-', '-', '-', '-'])
-                continue
-            iae = m['metrics']['iae']
-            rows.append([name, mode, f'{m["own"]:.4g}', f'{m["c"]:.4g}', f'{m["effort"]:.4g}']
-                        + [f'{x:.4g}' for x in iae] + [f'{sum(iae):.4g}'])
-    return markdown_table(head, rows)

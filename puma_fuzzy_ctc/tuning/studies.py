@@ -5,7 +5,9 @@ Both studies tune gains with the prisoner's-dilemma game (`tuning.search.tune`, 
 default fuzzy update) for several tuner seeds, then measure the error per link (IAE, rad s)
 of each tuned gain set on the step and ramp scenarios, with the nominal plant and as the
 mean over seeded uncertain draws. They report the mean and the spread (sample standard
-deviation) over the tuner seeds, so a difference within the seed spread reads as a tie.
+deviation) over the tuner seeds, and judge every pair of methods per scenario, plant case
+and link with a paired two-sided test over the seeds (`evaluation.paired`; the runs pair
+by tuner seed): one verdict object per pair, no chaining of neighbours.
 
 * `lyapunov_tables_study`: the four tables that meet the Lyapunov condition
   (`control.lyapunov.ADMISSIBLE_TABLES`) in the ``lyapunov`` mode, with the default gains
@@ -25,17 +27,20 @@ from puma_fuzzy_ctc.control import MODES, default_gains, load_scenario
 from puma_fuzzy_ctc.control.lyapunov import ADMISSIBLE_TABLES, admissible_table
 from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.evaluation.metrics import tracking_metrics
+from puma_fuzzy_ctc.evaluation.paired import MIN_PAIRS, TESTS, pairwise_verdicts, ranking_text
 from puma_fuzzy_ctc.model.params import DEFAULT_SET, load_parameter_set
 from puma_fuzzy_ctc.simulation.simulate import simulate
 from puma_fuzzy_ctc.tuning.cost import TuningCost
 from puma_fuzzy_ctc.tuning.search import DEFAULT_UPDATE, default_bounds, tune
 
 __all__ = ['StudySettings', 'link_errors', 'tuned_gains', 'lyapunov_tables_study',
-           'table2_study', 'CASES']
+           'table2_study', 'verdicts', 'rankings', 'at_bound', 'CASES', 'AT_BOUND_MARGIN']
 
 #: Plant cases of the tables: the nominal plant and the mean over uncertain draws.
 CASES = ('nominal', 'uncertain')
 PD_BOXES = ('default', 'matched')
+#: A tuned gain within this share of a bound of its box counts as at the bound.
+AT_BOUND_MARGIN = 0.02
 
 
 def _bounds(mode, settings):
@@ -50,11 +55,53 @@ def _bounds(mode, settings):
             'kd': (g * fuzzy['ku'][0] * fuzzy['kd'][0], g * fuzzy['ku'][1] * fuzzy['kd'][1])}
 
 
+def at_bound(gains, bounds, margin=AT_BOUND_MARGIN):
+    """
+    Which gains lie within ``margin`` (relative) of their search box's bounds.
+
+    Parameters
+    ----------
+    gains : mapping
+        ``kp``, ``kd`` (and ``ku``) of 3 joints each.
+    bounds : mapping
+        ``{gain: (low, high)}``, the box the gains were tuned in.
+    margin : float
+        Share of a bound's value counted as at the bound (default 2 %).
+
+    Returns
+    -------
+    dict
+        ``{gain: [3 of None, 'low' or 'high']}``: ``low`` when ``g <= low (1 + margin)``,
+        ``high`` when ``g >= high (1 - margin)``.
+
+    """
+    out = {}
+    for name, (lo, hi) in bounds.items():
+        flags = []
+        for g in gains[name]:
+            flags.append('low' if g <= lo * (1 + margin) else
+                         'high' if g >= hi * (1 - margin) else None)
+        out[name] = flags
+    return out
+
+
+def _widened(bounds, flags_per_seed, factor):
+    """Return the box with every bound a seed's gain touched moved out by ``factor``."""
+    new = {k: list(v) for k, v in bounds.items()}
+    for flags in flags_per_seed:
+        for name, per_joint in flags.items():
+            if 'low' in per_joint:
+                new[name][0] = bounds[name][0] / factor
+            if 'high' in per_joint:
+                new[name][1] = bounds[name][1] * factor
+    return {k: tuple(v) for k, v in new.items()}
+
+
 @dataclass(frozen=True)
 class StudySettings:
     """Every setting of a study (written into its output)."""
 
-    seeds: tuple = (0, 1, 2)
+    seeds: tuple = tuple(range(8))
     population: int = 36
     generations: int = 20
     b: float = 1.9
@@ -64,9 +111,17 @@ class StudySettings:
     draws: int = 20
     draw_seed: int = 2
     params: str = DEFAULT_SET
+    #: paired test of the verdicts (`evaluation.paired.TESTS`) and its level
+    test: str = 'wilcoxon'
+    alpha: float = 0.05
     #: 'default': `search.default_bounds`; 'matched': pd's box widened to the linearised
     #: gains the fuzzy modes' box reaches (1.5 Ku Kp, 1.5 Ku Kd), so no mode is boxed in
     pd_box: str = 'default'
+    #: rounds of box opening (0: none): after each round, every bound a tuned gain of any
+    #: seed lies within `AT_BOUND_MARGIN` of is moved out by ``open_factor`` and every seed
+    #: of that mode is tuned again; the last round's box and flags are written out
+    open_rounds: int = 0
+    open_factor: float = 4.0
 
     def validate(self):
         if self.pd_box not in PD_BOXES:
@@ -78,6 +133,11 @@ class StudySettings:
             raise UserError(f'--generations must be >= 1; got {self.generations}')
         if self.draws < 1:
             raise UserError(f'--draws must be >= 1; got {self.draws}')
+        if self.open_rounds < 0 or not self.open_factor > 1:
+            raise UserError(f'--open-rounds must be >= 0 and --open-factor > 1; got '
+                            f'{self.open_rounds}, {self.open_factor}')
+        if self.test not in TESTS:
+            raise UserError(f'unknown test {self.test!r}; choose one of {", ".join(TESTS)}')
         return self
 
     def to_dict(self):
@@ -88,6 +148,8 @@ class StudySettings:
         out['uncertain_draws'] = (f'ParameterSet.sample({self.draw_seed}, {self.draws}), '
                                   f'uniform within value +/- range')
         out['pd_bounds'] = _bounds('pd', self) or 'tuning.default_bounds'
+        out['verdict_rule'] = (f'{self.test}, two-sided, alpha {self.alpha}, paired by tuner '
+                               f'seed, every pair on its own; lower IAE is better')
         return out
 
 
@@ -115,13 +177,13 @@ def link_errors(mode, gains, settings, rules=None):
     return out
 
 
-def tuned_gains(mode, seed, settings, rules=None):
-    """Tune ``mode`` with the game for one seed; return the `tune` result."""
+def tuned_gains(mode, seed, settings, rules=None, bounds=None):
+    """Tune ``mode`` with the game for one seed (in ``bounds``, default the study's box)."""
     cost = TuningCost(mode, scenarios=settings.scenarios, duration=settings.tune_duration,
                       params=settings.params, rules=rules)
     return tune(mode, population=settings.population, generations=settings.generations,
                 seed=seed, update=settings.update, cost=cost, b=settings.b,
-                bounds=_bounds(mode, settings))
+                bounds=bounds or _bounds(mode, settings))
 
 
 def _spread(records):
@@ -136,15 +198,33 @@ def _spread(records):
     return out
 
 
-def _tuned_entry(mode, settings, rules, progress, label):
-    per_seed, gains = [], {}
+def _tune_seeds(mode, settings, rules, progress, label, bounds):
+    results = []
     for seed in settings.seeds:
         if progress:
             progress(f'{label}: tuning seed {seed}')
-        result = tuned_gains(mode, seed, settings, rules)
-        gains[int(seed)] = {**result.gains.to_dict(), 'cost': result.cost}
+        results.append(tuned_gains(mode, seed, settings, rules, bounds))
+    return results
+
+
+def _tuned_entry(mode, settings, rules, progress, label):
+    bounds = _bounds(mode, settings) or default_bounds(mode)
+    boxes = []
+    for round_ in range(settings.open_rounds + 1):
+        results = _tune_seeds(mode, settings, rules, progress, label, bounds)
+        flags = [at_bound(r.gains.to_dict(), bounds) for r in results]
+        touched = any(f for per in flags for fl in per.values() for f in fl)
+        boxes.append({'bounds': {k: list(v) for k, v in bounds.items()},
+                      'any_at_bound': touched})
+        if not touched or round_ == settings.open_rounds:
+            break
+        bounds = _widened(bounds, flags, settings.open_factor)
+    gains, per_seed = {}, []
+    for seed, result, flag in zip(settings.seeds, results, flags):
+        gains[int(seed)] = {**result.gains.to_dict(), 'cost': result.cost, 'at_bound': flag}
         per_seed.append(link_errors(mode, result.gains, settings, rules))
-    return {'gains': gains, 'per_seed': per_seed, 'summary': _spread(per_seed)}
+    return {'gains': gains, 'per_seed': per_seed, 'summary': _spread(per_seed),
+            'bounds': boxes[-1]['bounds'], 'boxes': boxes}
 
 
 def lyapunov_tables_study(settings, tables=ADMISSIBLE_TABLES, progress=None):
@@ -170,17 +250,50 @@ def lyapunov_tables_study(settings, tables=ADMISSIBLE_TABLES, progress=None):
                                         table)}
         entry['tuned'] = _tuned_entry('lyapunov', settings, table, progress, name)
         out['tables'][name] = entry
+    out['verdicts'] = verdicts({n: e['tuned']['per_seed'] for n, e in out['tables'].items()},
+                               settings)
+    out['ranking'] = rankings(out['verdicts'])
     return out
 
 
-def _ranking(summary_by_mode, scenario, case, link):
-    """Modes ordered by mean error on one link, with ``tie`` when within the seed spread."""
-    items = sorted(((s[scenario][case]['mean'][link], s[scenario][case]['std'][link], m)
-                    for m, s in summary_by_mode.items()))
-    parts = [items[0][2]]
-    for (m0, s0, _), (m1, s1, mode) in zip(items, items[1:]):
-        parts.append(('~' if m1 - m0 <= max(s0, s1) else '<') + ' ' + mode)
-    return ' '.join(parts)
+def verdicts(per_seed_by_name, settings):
+    """
+    Paired verdicts of every pair of names, per scenario, plant case and link.
+
+    Parameters
+    ----------
+    per_seed_by_name : dict
+        ``{name: [per-seed {scenario: {case: [3 floats]}}]}``, seeds in the same order.
+    settings : StudySettings
+        Its seeds, test and alpha.
+
+    Returns
+    -------
+    dict or None
+        ``{scenario: {case: [link 1..3: [verdict objects]]}}``; None with fewer seeds than
+        the test needs (`evaluation.paired.MIN_PAIRS` for Wilcoxon).
+
+    """
+    if settings.test == 'wilcoxon' and len(settings.seeds) < MIN_PAIRS:
+        return None
+    out = {}
+    for name in settings.scenarios:
+        out[name] = {}
+        for case in CASES:
+            out[name][case] = [
+                pairwise_verdicts({m: [r[name][case][j] for r in runs]
+                                   for m, runs in per_seed_by_name.items()},
+                                  settings.test, settings.alpha)
+                for j in range(3)]
+    return out
+
+
+def rankings(verdicts_by_scenario):
+    """Return the sentence of every link's verdicts (`ranking_text`), same nesting; None if none."""
+    if verdicts_by_scenario is None:
+        return None
+    return {name: {case: [ranking_text(v) for v in links] for case, links in cases.items()}
+            for name, cases in verdicts_by_scenario.items()}
 
 
 def table2_study(settings, modes=MODES, progress=None):
@@ -190,15 +303,14 @@ def table2_study(settings, modes=MODES, progress=None):
     Returns
     -------
     dict
-        ``settings``, ``modes: {mode: tuned entry}`` and ``ranking: {scenario: {case:
-        [3 strings]}}`` (``<`` a difference beyond the seed spread, ``~`` within it).
+        ``settings``, ``modes: {mode: tuned entry}``, ``verdicts: {scenario: {case:
+        [3 lists of verdict objects]}}`` (`verdicts`) and ``ranking``, their sentences.
 
     """
     settings.validate()
     out = {'settings': settings.to_dict(), 'modes': {}}
     for mode in modes:
         out['modes'][mode] = _tuned_entry(mode, settings, None, progress, mode)
-    summary = {m: e['summary'] for m, e in out['modes'].items()}
-    out['ranking'] = {name: {case: [_ranking(summary, name, case, j) for j in range(3)]
-                             for case in CASES} for name in settings.scenarios}
+    out['verdicts'] = verdicts({m: e['per_seed'] for m, e in out['modes'].items()}, settings)
+    out['ranking'] = rankings(out['verdicts'])
     return out

@@ -21,8 +21,36 @@ def test_table2_shape_spread_and_ranking():
         s = entry['summary']['ramp']['nominal']
         assert s['mean'] == pytest.approx(per.mean(axis=0).tolist())
         assert s['std'] == pytest.approx(per.std(axis=0, ddof=1).tolist())
-    for text in res['ranking']['ramp']['nominal']:
-        assert sorted(text.replace('<', ' ').replace('~', ' ').split()) == ['flc', 'pd']
+    # two seeds are too few for a Wilcoxon verdict (p >= 0.5 whatever the data): none given
+    assert res['verdicts'] is None and res['ranking'] is None
+
+
+def test_table2_verdicts_pair_the_per_seed_errors_by_seed():
+    from scipy import stats
+    six = StudySettings(seeds=(3, 1, 4, 0, 5, 2), population=9, generations=1, draws=1,
+                        scenarios=('ramp',), tune_duration=0.3)
+    res = table2_study(six, modes=('pd', 'flc'))
+    for j in range(3):
+        (v,) = res['verdicts']['ramp']['uncertain'][j]
+        assert (v['a'], v['b'], v['test'], v['alpha']) == ('pd', 'flc', 'wilcoxon', 0.05)
+        for key, mode in (('values_a', 'pd'), ('values_b', 'flc')):
+            assert v[key] == [r['ramp']['uncertain'][j] for r in res['modes'][mode]['per_seed']]
+        assert v['p_value'] == pytest.approx(stats.wilcoxon(v['values_a'], v['values_b']).pvalue)
+        assert res['ranking']['ramp']['uncertain'][j].count(';') == 0
+
+
+def test_open_box_widens_every_bound_a_gain_touched():
+    from puma_fuzzy_ctc.tuning.search import default_bounds
+    s = StudySettings(seeds=(0,), population=9, generations=1, draws=1, scenarios=('ramp',),
+                      tune_duration=0.3, open_rounds=1)
+    res = table2_study(s, modes=('pd',))
+    entry = res['modes']['pd']
+    first, last = entry['boxes'][0]['bounds'], entry['bounds']
+    flags0 = entry['gains'][0]['at_bound']
+    assert set(flags0) == {'kp', 'kd'}
+    if entry['boxes'][0]['any_at_bound']:
+        assert len(entry['boxes']) == 2 and last != first
+    assert first == {k: list(v) for k, v in default_bounds('pd').items()}
 
 
 def test_lyapunov_tables_study_runs_each_table_and_is_seeded():
