@@ -22,7 +22,8 @@ def add_parser(sub):
                     'within the +/- ranges); print the per-link error table, write JSON and '
                     'PNG figures.')
     p.add_argument('--modes', nargs='+', default=['pd', 'flc', 'lyapunov'],
-                   metavar='MODE', help='controllers to compare (default: pd flc lyapunov)')
+                   metavar='MODE', help='controllers to compare, of pd flc lyapunov fgs '
+                                        '(default: pd flc lyapunov)')
     p.add_argument('--scenarios', nargs='+', default=['step', 'ramp'], metavar='NAME',
                    help='scenarios from config/scenarios.yaml (default: step ramp)')
     p.add_argument('--scenario-file', default='', metavar='YAML',
@@ -39,7 +40,10 @@ def add_parser(sub):
                    help='gains file (the tuner output); modes it lacks use the defaults')
     p.add_argument('--rules', default='', metavar='FILE',
                    help='rule file (see `puma-fuzzy-ctc rules --yaml`) replacing the table '
-                        'of the fuzzy modes (flc, lyapunov); pd is unaffected')
+                        'of the mode --rules-mode only; its default Ku comes from the '
+                        "file's own small-signal slope")
+    p.add_argument('--rules-mode', choices=('flc', 'lyapunov'), default='lyapunov',
+                   help='the fuzzy mode --rules is for (default lyapunov)')
     p.add_argument('--slope-match', choices=('axis', 'diagonal'), default='axis',
                    help="where the fuzzy modes' default Ku matches the pd loop: the slope "
                         'along the axes (opposite-sign quadrants; default) or on the '
@@ -86,7 +90,7 @@ def _run(args):
         draw_seed=args.seed, monte_carlo=args.monte_carlo, monte_carlo_seed=args.mc_seed,
         gains_file=args.gains, duration=args.duration,
         substeps=DEFAULT_SUBSTEPS if args.substeps is None else args.substeps,
-        scenario_file=args.scenario_file, rules_file=args.rules,
+        scenario_file=args.scenario_file, rules_file=args.rules, rules_mode=args.rules_mode,
         model_free=args.model_free, slope_match=args.slope_match)
 
     def progress(text):

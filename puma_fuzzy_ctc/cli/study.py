@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from puma_fuzzy_ctc.cli.main import output_directory
-from puma_fuzzy_ctc.control.modes import MODES
+from puma_fuzzy_ctc.control.modes import LAWS, MODES
 from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.tuning.reports import (effort_markdown, robustness_markdown,
                                            table2_markdown, tables_markdown)
@@ -49,8 +49,9 @@ def add_parser(sub):
     p.add_argument('--population', type=int, default=36, help='lattice sites (default 36)')
     p.add_argument('--generations', type=int, default=20, help='generations (default 20)')
     p.add_argument('--b', type=float, default=1.9, help='temptation b (default 1.9)')
-    p.add_argument('--modes', nargs='+', default=list(MODES), choices=MODES, metavar='MODE',
-                   help=f'table2: modes to tune, of {", ".join(MODES)} (default: all)')
+    p.add_argument('--modes', nargs='+', default=list(MODES), choices=LAWS, metavar='MODE',
+                   help=f'table2: modes to tune, of {", ".join(LAWS)} (default: '
+                        f'{" ".join(MODES)})')
     p.add_argument('--pd-box', choices=('default', 'matched'), default='default',
                    help="table2: pd's search box; matched widens it to the linearised gains "
                         "the fuzzy modes' box reaches")

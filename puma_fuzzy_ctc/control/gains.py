@@ -17,13 +17,16 @@ from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.model.arrays import joint_vector
 
 __all__ = ['Gains', 'default_gains', 'load_gains', 'fuzzy_output_scaling', 'MAX_GAIN',
-           'PD_KP', 'PD_KD', 'FUZZY_KP', 'FUZZY_KD', 'SCALING_MATCHES']
+           'PD_KP', 'PD_KD', 'FUZZY_KP', 'FUZZY_KD', 'FGS_KU', 'SCALING_MATCHES',
+           'gains_file_modes']
 
 #: Largest accepted gain (a guard against typos such as 1e9).
 MAX_GAIN = 1e6
 
 #: pd defaults: natural frequency 10 rad/s, critically damped e'' + Kd e' + Kp e = 0.
 PD_KP, PD_KD = 100.0, 20.0
+#: fgs: default input scaling of the gain schedule, 1/rad (control/laws.py)
+FGS_KU = 4.0
 #: Fuzzy input scaling: Kp maps a 1.2 rad error onto the universe edge (6); Kd keeps the
 #: pd ratio Kd / Kp, so one output scaling Ku matches both pd gains.
 FUZZY_KP, FUZZY_KD = 5.0, 1.0
@@ -33,21 +36,22 @@ FUZZY_KP, FUZZY_KD = 5.0, 1.0
 SCALING_MATCHES = ('axis', 'diagonal')
 
 
-def fuzzy_output_scaling(mode, match='axis'):
+def fuzzy_output_scaling(mode, match='axis', table=None):
     """
     Return the default output scaling Ku of a fuzzy mode, from its table's slope.
 
     With ``x1 = Kp e``, ``x2 = Kd e'`` and ``F ~ g (x1 + x2)`` near the origin, the fuzzy
     loop linearises to ``Ku g Kp e + Ku g Kd e'``; ``Ku = PD_KP / (g FUZZY_KP)`` makes that
     the pd loop. ``g`` is `slopes.axis_slope` (``match='axis'``) or ``F(a, a) / (2 a)`` on
-    the same-sign diagonal (``match='diagonal'``).
+    the same-sign diagonal (``match='diagonal'``). ``table``: a custom rule table of the
+    mode, whose own slope then sets Ku (default the mode's built-in table).
     """
-    from puma_fuzzy_ctc.control.rules import rule_table_for
+    from puma_fuzzy_ctc.control.rules import resolve_rules, rule_table_for
     from puma_fuzzy_ctc.control.slopes import axis_slope, small_signal_output
     if match not in SCALING_MATCHES:
         raise UserError(f'unknown slope match {match!r}; choose one of '
                         f'{", ".join(SCALING_MATCHES)}')
-    table = rule_table_for(mode)
+    table = rule_table_for(mode) if table is None else resolve_rules(table, mode)
     if match == 'axis':
         g = axis_slope(table)
     else:
@@ -55,10 +59,14 @@ def fuzzy_output_scaling(mode, match='axis'):
     return PD_KP / (g * FUZZY_KP)
 
 
-def _defaults(mode, match):
+def _defaults(mode, match, table=None):
     if mode == 'pd':
         return {'kp': PD_KP, 'kd': PD_KD, 'ku': 1.0}
-    return {'kp': FUZZY_KP, 'kd': FUZZY_KD, 'ku': fuzzy_output_scaling(mode, match)}
+    if mode == 'fgs':
+        # pd's gains (fgs is pd to first order); Ku = 4 per rad puts a 1.5 rad error at
+        # the universe's edge (6), so the schedule spans the scenarios' 1 rad moves
+        return {'kp': PD_KP, 'kd': PD_KD, 'ku': FGS_KU}
+    return {'kp': FUZZY_KP, 'kd': FUZZY_KD, 'ku': fuzzy_output_scaling(mode, match, table)}
 
 
 def _gain_vector(name, value):
@@ -107,17 +115,19 @@ class Gains:
         return cls(data['kp'], data['kd'], data.get('ku', 1.0))
 
 
-def default_gains(mode, match='axis'):
+def default_gains(mode, match='axis', table=None):
     """
     Return the hand-set default gains of ``mode`` (docs/design.md).
 
     pd: ``Kp = 100``, ``Kd = 20``. Fuzzy modes: ``Kp = 5``, ``Kd = 1`` and ``Ku`` from
     `fuzzy_output_scaling`, so that near the origin the three modes have the same linear
     loop in the opposite-sign quadrants (``match='axis'``, the default) or on the
-    same-sign diagonal (``match='diagonal'``).
+    same-sign diagonal (``match='diagonal'``). ``table``: a custom rule table of a fuzzy
+    mode; its own small-signal slope sets Ku (so a table that changes the central rules
+    keeps the equal small-signal loop). fgs: pd's Kp, Kd and ``Ku = FGS_KU``.
     """
     mode_code(mode)
-    return Gains(**_defaults(mode, match))
+    return Gains(**_defaults(mode, match, table))
 
 
 def load_gains(path, mode):
@@ -146,3 +156,24 @@ def load_gains(path, mode):
                             f'(it has {have}); tune that mode or pick another file')
         return Gains.from_dict(table[mode], where=f'{path}: gains.{mode}')
     return Gains.from_dict(data, where=str(path))
+
+
+def gains_file_modes(path):
+    """
+    Return the modes a gains file has gains for, as data (no error text to match).
+
+    A file with ``gains: {<mode>: ...}`` has the modes it lists (known ones only); a flat
+    file (one top-level ``kp/kd/ku`` mapping) applies to every mode, as in
+    `load_gains`. An unreadable or invalid file raises the `UserError` of
+    `load_gains` (one line naming the file).
+    """
+    from puma_fuzzy_ctc.control.modes import LAWS
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError):
+        load_gains(path, LAWS[0])   # raises its one-line UserError for the file
+        raise   # not reached: load_gains failed on the same read or parse
+    if isinstance(data, dict) and 'gains' in data:
+        table = data['gains']
+        return tuple(m for m in LAWS if isinstance(table, dict) and m in table)
+    return LAWS

@@ -12,10 +12,19 @@ torque limit, and the outer loop ``v`` is
 * ``pd``:       ``v = Kd e' + Kp e``
 * ``flc``:      ``v = Ku F_std(Kp e, Kd e')``   (PD-like fuzzy table)
 * ``lyapunov``: ``v = Ku F_lyap(Kp e, Kd e')``  (fuzzy-Lyapunov-synthesis table)
+* ``fgs``:      ``v = Kp s_p(x1, x2) e + Kd s_d(x1, x2) e'`` (fuzzy gain-scheduled PD)
 
-with per-joint gains. The ``model_free`` option drops ``N_hat`` (Coriolis, centrifugal and
-gravity torques) and keeps ``A_hat``: the paper's "model free" reading. No rclpy here: the
-controller node runs these same objects.
+with per-joint gains. In ``fgs`` (our reading of the abstract's "FLCs at the input of the
+PD controller to make the gains adaptive") two fuzzy maps of the same inference set the
+PD gains from the error and its rate: ``x1 = Ku e`` and ``x2 = Ku (Kd / Kp) e'`` (both in
+rad times Ku, 1/rad), and ``s = 2^(F / 6)`` scales a gain by 0.54 to 1.85. `FGS_KP_TABLE`
+raises Kp with the error's size; `FGS_KD_TABLE` lowers Kd with the error's size and raises
+it with the rate's (damping where the arm moves fast near the target). Both map the origin
+to Z, so ``s = 1 + O(|e|)``: to first order fgs is the pd law with the same Kp, Kd.
+
+The ``model_free`` option drops ``N_hat`` (Coriolis, centrifugal and gravity torques) and
+keeps ``A_hat``: the paper's "model free" reading. No rclpy here: the controller node runs
+these same objects.
 """
 
 import math
@@ -52,6 +61,30 @@ def _clip(x, limit):
     return x
 
 
+def _fgs_table(kp):
+    """Consequent table: set index 3 + the change by the error's and the rate's sizes."""
+    size = np.abs(np.arange(-3, 4))
+    step = size[:, None] + np.zeros(7, dtype=np.int64)[None, :] if kp else \
+        -size[:, None] + size[None, :]
+    return np.clip(3 + step, 0, 6).astype(np.int64)
+
+
+#: fgs: Kp's factor by the error's size (rows x1 = Ku e): Z, PS, PM, PB from Z outward.
+FGS_KP_TABLE = _fgs_table(True)
+#: fgs: Kd's factor, down with the error's size and up with the rate's (columns x2).
+FGS_KD_TABLE = _fgs_table(False)
+
+
+@_jit
+def _fgs_term(kp, kd, ku, e, f):
+    """Outer loop of the fuzzy gain-scheduled PD for one joint."""
+    x1 = ku * e
+    x2 = ku * (kd / kp) * f
+    sp = 2.0 ** (fuzzy_pd(x1, x2, FGS_KP_TABLE) / 6.0)
+    sd = 2.0 ** (fuzzy_pd(x1, x2, FGS_KD_TABLE) / 6.0)
+    return sp * kp * e + sd * kd * f
+
+
 @_jit
 def ctc_torque(mode, q, qd, r, rd, rdd, gains, table, p_nom, limits, nonlinear):
     """
@@ -60,7 +93,7 @@ def ctc_torque(mode, q, qd, r, rd, rdd, gains, table, p_nom, limits, nonlinear):
     Parameters
     ----------
     mode : int
-        0 pd, 1 flc, 2 lyapunov (`mode_code`).
+        0 pd, 1 flc, 2 lyapunov, 3 fgs (`mode_code`).
     q, qd, r, rd, rdd : arrays of shape (3,) or 3-tuples of floats
         Joint angles and rates, and the reference angle, rate and acceleration.
     gains : ndarray, shape (3, 3)
@@ -81,6 +114,10 @@ def ctc_torque(mode, q, qd, r, rd, rdd, gains, table, p_nom, limits, nonlinear):
         u1 = gains[1, 0] * f1 + gains[0, 0] * e1
         u2 = gains[1, 1] * f2 + gains[0, 1] * e2
         u3 = gains[1, 2] * f3 + gains[0, 2] * e3
+    elif mode == 3:
+        u1 = _fgs_term(gains[0, 0], gains[1, 0], gains[2, 0], e1, f1)
+        u2 = _fgs_term(gains[0, 1], gains[1, 1], gains[2, 1], e2, f2)
+        u3 = _fgs_term(gains[0, 2], gains[1, 2], gains[2, 2], e3, f3)
     else:
         u1 = gains[2, 0] * fuzzy_pd(gains[0, 0] * e1, gains[1, 0] * f1, table)
         u2 = gains[2, 1] * fuzzy_pd(gains[0, 1] * e2, gains[1, 1] * f2, table)
@@ -114,7 +151,7 @@ class ComputedTorqueController:
 
     Parameters
     ----------
-    mode : {'pd', 'flc', 'lyapunov'}
+    mode : {'pd', 'flc', 'lyapunov', 'fgs'}
     gains : Gains or mapping, optional
         Per-joint gains; the mode's defaults when omitted.
     torque_limits : array_like, shape (3,), optional
@@ -124,8 +161,9 @@ class ComputedTorqueController:
         the plant's draw: that difference is the uncertainty under test.
     rules : None, str, Path or array_like, shape (7, 7), optional
         Rule table of the fuzzy modes: a table name (``flc``/``standard``, ``lyapunov``), a
-        rule file (`control.rules`) or a table; ``None``: each fuzzy mode's own table.
-        Unused in ``pd`` mode.
+        rule file (`control.rules`) or a table, for ``mode`` only (after `set_mode` to
+        another mode that mode's own table serves); ``None``: each fuzzy mode's own table.
+        Unused in ``pd`` and ``fgs`` (whose schedule tables are fixed).
     model_free : bool
         Drop the nonlinear term ``N_hat`` (Coriolis, centrifugal, gravity) from the law,
         keeping the inertia matrix ``A_hat``.
@@ -137,6 +175,7 @@ class ComputedTorqueController:
         self._code = mode_code(mode)
         self.mode = mode
         self._custom_rules = None if rules is None else resolve_rules(rules, mode)
+        self._rules_mode = mode   # a custom table is for the mode it was given with only
         self.table = self._table_for(mode)
         self.set_gains(default_gains(mode) if gains is None else gains)
         self.limits = torque_limit_array(torque_limits)
@@ -147,7 +186,7 @@ class ComputedTorqueController:
         self.model_free = bool(model_free)
 
     def _table_for(self, mode):
-        if self._custom_rules is not None and mode != 'pd':
+        if self._custom_rules is not None and mode == self._rules_mode:
             return self._custom_rules
         return rule_table_for(mode)
 
@@ -158,15 +197,16 @@ class ComputedTorqueController:
         self._gains = gains.as_matrix()
 
     def set_mode(self, mode):
-        """Switch mode; takes effect on the next call (a custom rule table is kept)."""
+        """Switch mode; takes effect on the next call (a custom table serves its own mode)."""
         self._code = mode_code(mode)
         self.mode = mode
         self.table = self._table_for(mode)
 
     def set_rules(self, rules):
-        """Replace the fuzzy modes' rule table (see ``rules`` above); checked first."""
+        """Replace the current mode's rule table (see ``rules`` above); checked first."""
         table = None if rules is None else resolve_rules(rules, self.mode)
         self._custom_rules = table
+        self._rules_mode = self.mode
         self.table = self._table_for(self.mode)
 
     def compute(self, q, qd, q_ref, qd_ref, qdd_ref):

@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from puma_fuzzy_ctc.control import MODES, TORQUE_LIMITS, default_gains, load_gains
+from puma_fuzzy_ctc.control.gains import gains_file_modes
+from puma_fuzzy_ctc.control.modes import FUZZY_MODES, LAWS
 from puma_fuzzy_ctc.control.rules import load_rule_table
 from puma_fuzzy_ctc.evaluation.metrics import tracking_metrics
 from puma_fuzzy_ctc.model.params import load_parameter_set
@@ -41,14 +43,18 @@ class ComparisonConfig:
     substeps: int = DEFAULT_SUBSTEPS
     torque_limits: tuple = TORQUE_LIMITS
     scenario_file: str = ''
-    rules_file: str = ''    # replaces the table of the fuzzy modes
+    rules_file: str = ''    # replaces the table of the fuzzy mode `rules_mode` only
+    rules_mode: str = 'lyapunov'   # the mode a rules_file is for
     model_free: bool = False
     slope_match: str = 'axis'   # where the fuzzy defaults' Ku matches pd (control/gains.py)
 
     def validate(self):
         for mode in self.modes:
-            if mode not in MODES:
-                raise UserError(f'unknown mode {mode!r}; choose from {", ".join(MODES)}')
+            if mode not in LAWS:
+                raise UserError(f'unknown mode {mode!r}; choose from {", ".join(LAWS)}')
+        if self.rules_mode not in FUZZY_MODES:
+            raise UserError(f'a rule file is for one of the fuzzy modes '
+                            f'{", ".join(FUZZY_MODES)}; got --rules-mode {self.rules_mode!r}')
         if not self.modes or not self.scenarios:
             raise UserError('give at least one mode and one scenario')
         if self.monte_carlo < 0 or self.monte_carlo > 100000:
@@ -73,16 +79,14 @@ class ComparisonResult:
     scenarios: dict = field(default_factory=dict)
 
 
-def _gains_for(config):
+def _gains_for(config, rules):
+    """Gains from the file where it has the mode; else defaults (Ku from the custom table)."""
+    have = gains_file_modes(config.gains_file) if config.gains_file else ()
     gains = {}
     for mode in config.modes:
-        gains[mode] = default_gains(mode, config.slope_match)
-        if config.gains_file:
-            try:
-                gains[mode] = load_gains(config.gains_file, mode)
-            except ValueError as exc:
-                if 'has no gains for mode' not in str(exc):
-                    raise
+        table = rules if mode == config.rules_mode else None
+        gains[mode] = (load_gains(config.gains_file, mode) if mode in have else
+                       default_gains(mode, config.slope_match, table))
     return gains
 
 
@@ -113,8 +117,8 @@ def run_comparison(config, progress=None):
     config.validate()
     pset = load_parameter_set(config.parameter_set)
     draw = pset.sample(config.draw_seed)
-    gains = _gains_for(config)
     rules = load_rule_table(config.rules_file) if config.rules_file else None
+    gains = _gains_for(config, rules)
     result = ComparisonResult(config, gains, draw, pset.values.copy())
     plants = np.stack([pset.values, draw])  # batch axis: nominal, uncertain
     for name in config.scenarios:
@@ -124,7 +128,8 @@ def run_comparison(config, progress=None):
         for mode in config.modes:
             if progress:
                 progress(f'{name} {mode}')
-            law = {'rules': rules, 'model_free': config.model_free}
+            law = {'rules': rules if mode == config.rules_mode else None,
+                   'model_free': config.model_free}
             res = simulate(scn, mode, gains=gains[mode], plant=plants, model=pset.values,
                            torque_limits=config.torque_limits, dt=config.dt,
                            substeps=config.substeps, **law)
@@ -152,7 +157,8 @@ def _select(res, index):
     from puma_fuzzy_ctc.simulation.simulate import SimResult
     return SimResult(res.t, res.q[index], res.qd[index], res.tau[index], res.q_ref,
                      res.qd_ref, res.qdd_ref, res.diverged[index], res.diverged_at[index],
-                     res.torque_limits, dict(res.settings))
+                     res.torque_limits, dict(res.settings),
+                     {name: np.asarray(v)[index] for name, v in res.events.items()})
 
 
 def software_versions():
@@ -190,6 +196,7 @@ def result_to_json(result):
             'gains': {m: g.to_dict() for m, g in result.gains.items()},
             'gains_file': cfg.gains_file or None,
             'rules_file': cfg.rules_file or None,
+            'rules_mode': cfg.rules_mode if cfg.rules_file else None,
             'rules': {m: result.runs[next(iter(result.scenarios)), 'nominal', m]
                       .settings.get('rules') for m in cfg.modes if m != 'pd'},
             'model_free': cfg.model_free,

@@ -8,32 +8,10 @@ budget, settings, cost history, the command's arguments) records how the gains w
 
 from pathlib import Path
 
+from puma_fuzzy_ctc.control.gains import gains_file_modes
 from puma_fuzzy_ctc.errors import UserError
 
 __all__ = ['result_to_yaml_dict', 'write_gains_yaml', 'gains_file_modes']
-
-
-def gains_file_modes(path):
-    """
-    Return the modes a gains file has gains for, as data (no error text to match).
-
-    A file with ``gains: {<mode>: ...}`` has the modes it lists (known ones only); a flat
-    file (one top-level ``kp/kd/ku`` mapping) applies to every mode, as in
-    `control.load_gains`. An unreadable or invalid file raises the `UserError` of
-    `control.load_gains` (one line naming the file).
-    """
-    import yaml
-    from puma_fuzzy_ctc.control.gains import load_gains
-    from puma_fuzzy_ctc.control.modes import MODES
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError):
-        load_gains(path, MODES[0])   # raises its one-line UserError for the file
-        raise   # not reached: load_gains failed on the same read or parse
-    if isinstance(data, dict) and 'gains' in data:
-        table = data['gains']
-        return tuple(m for m in MODES if isinstance(table, dict) and m in table)
-    return MODES
 
 
 def result_to_yaml_dict(result, default_cost=None, command=None):

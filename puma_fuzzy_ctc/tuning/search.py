@@ -40,11 +40,15 @@ def default_bounds(mode):
 
     One decade either side of the hand-set defaults (`control.default_gains`). ``pd``: Kp,
     Kd (Ku is unused). Fuzzy modes: the input scalings Kp, Kd and the output scaling Ku.
+    ``fgs``: the PD gains Kp, Kd and the gain schedule's input scaling Ku.
     """
     from puma_fuzzy_ctc.control.laws import mode_code
     mode_code(mode)
     if mode == 'pd':
         return {'kp': (10.0, 1000.0), 'kd': (2.0, 200.0)}
+    if mode == 'fgs':
+        # pd's box for the scheduled gains; the schedule's input scaling Ku (1/rad)
+        return {'kp': (10.0, 1000.0), 'kd': (2.0, 200.0), 'ku': (0.4, 40.0)}
     return {'kp': (0.5, 50.0), 'kd': (0.1, 10.0), 'ku': (2.0, 200.0)}
 
 

@@ -289,7 +289,7 @@ def verdicts(per_seed_by_name, settings):
 
 
 def rankings(verdicts_by_scenario):
-    """Return the sentence of every link's verdicts (`ranking_text`), same nesting; None if none."""
+    """Return each link's verdicts as a sentence (`ranking_text`); None if none."""
     if verdicts_by_scenario is None:
         return None
     return {name: {case: [ranking_text(v) for v in links] for case, links in cases.items()}

@@ -130,13 +130,22 @@ def test_controller_with_rules_equals_the_other_mode():
     assert not np.array_equal(a, ComputedTorqueController('flc')(*state))
 
 
-def test_pd_ignores_rules_and_set_mode_keeps_them():
+def test_a_custom_table_serves_only_the_mode_it_was_given_for():
+    # issue 22: `--rules FILE` must not turn flc into lyapunov when it was meant for one mode
     rng = np.random.default_rng(4)
     state = [rng.uniform(-1, 1, (20, 3)) for _ in range(5)]
     ctrl = ComputedTorqueController('pd', rules='lyapunov')
     assert_array_equal(ctrl(*state), ComputedTorqueController('pd')(*state))
     ctrl.set_mode('flc')
-    assert_array_equal(ctrl.table, lyapunov_table())
+    assert_array_equal(ctrl.table, standard_table())
+    ctrl = ComputedTorqueController('lyapunov', rules='flc')
+    assert_array_equal(ctrl.table, standard_table())
+    ctrl.set_mode('flc')
+    ctrl.set_mode('lyapunov')
+    assert_array_equal(ctrl.table, standard_table())   # back to the mode it was given for
+    ctrl.set_rules(lyapunov_table())
+    ctrl.set_mode('flc')
+    assert_array_equal(ctrl.table, standard_table())
 
 
 def test_set_rules_checks_first_and_keeps_the_old_table(tmp_path):

@@ -19,12 +19,13 @@ def _rows(path):
 
 def test_exported_lyapunov_table_turns_flc_into_lyapunov(tmp_path, capsys):
     # the issue's acceptance: `rules --mode lyapunov --yaml` fed to `compare --modes flc
-    # --rules FILE` reproduces `compare --modes lyapunov` to 1e-9 in every metric
+    # --rules FILE --rules-mode flc` reproduces `compare --modes lyapunov` to 1e-9 in every
+    # metric (a rule file serves only the mode it is given for, issue 22)
     assert cli_main(['rules', '--mode', 'lyapunov', '--yaml']) == 0
     rules = tmp_path / 'lyapunov.yaml'
     rules.write_text(capsys.readouterr().out)
     common = ['compare', '--duration', '1.0', '--no-plots']
-    assert cli_main(common + ['--modes', 'flc', '--rules', str(rules),
+    assert cli_main(common + ['--modes', 'flc', '--rules', str(rules), '--rules-mode', 'flc',
                               '--out', str(tmp_path / 'a')]) == 0
     assert cli_main(common + ['--modes', 'lyapunov', '--out', str(tmp_path / 'b')]) == 0
     a, sa = _rows(tmp_path / 'a' / 'comparison.json')
@@ -112,3 +113,29 @@ def test_slope_match_sets_the_fuzzy_defaults_and_is_written():
     assert result_to_json(diag)['settings']['default_gains_slope_match'] == 'diagonal'
     with pytest.raises(ValueError, match=r"unknown slope match 'edge'"):
         run_comparison(ComparisonConfig(**cfg, slope_match='edge'))
+
+
+def test_a_rule_file_serves_only_its_mode_and_sets_its_ku(tmp_path):
+    # issue 22: the file replaced flc's table too, and Ku always came from the built-in one
+    from puma_fuzzy_ctc.control import default_gains
+    from puma_fuzzy_ctc.control.fuzzy import standard_table
+    from puma_fuzzy_ctc.control.rules import format_rules_yaml
+    from puma_fuzzy_ctc.control.slopes import axis_slope
+    from puma_fuzzy_ctc.evaluation.comparison import ComparisonConfig, run_comparison
+    table = standard_table()
+    table[4, 3] = 5   # (PS, Z): PS -> PM, a steeper centre
+    table[2, 3] = 1   # its mirror (NS, Z): NS -> NM
+    path = tmp_path / 'steep.yaml'
+    path.write_text(format_rules_yaml(table))
+    cfg = ComparisonConfig(modes=('flc', 'lyapunov'), scenarios=('step',), duration=0.2,
+                           rules_file=str(path), rules_mode='lyapunov')
+    res = run_comparison(cfg)
+    assert res.runs['step', 'nominal', 'flc'].settings['rules'] == \
+        run_comparison(ComparisonConfig(modes=('flc',), scenarios=('step',), duration=0.2)) \
+        .runs['step', 'nominal', 'flc'].settings['rules']
+    # Ku = PD_KP / (g FUZZY_KP) with g the custom table's own axis slope (hand: PM at the
+    # first set doubles the moment of the axis rule, so g is not the built-in 1.5)
+    g = axis_slope(table)
+    assert g != pytest.approx(1.5)
+    assert res.gains['lyapunov'].ku[0] == pytest.approx(100.0 / (g * 5.0))
+    assert default_gains('lyapunov', table=table).ku == res.gains['lyapunov'].ku
