@@ -68,6 +68,9 @@ def add_parser(sub):
                    help='stability: initial errors of one joint at a time, rad (must hold 0)')
     p.add_argument('--duration', type=float, default=4.0,
                    help='stability: run length, s (default 4)')
+    p.add_argument('--from-json', default='', metavar='FILE',
+                   help='table2, lyapunov-tables: judge the per-seed errors of an earlier '
+                        'result FILE again with --test and --alpha instead of tuning')
     p.add_argument('--out', default='results/study', metavar='DIR',
                    help='directory for <study>.json and <study>.md (default results/study)')
     p.set_defaults(func=_run)
@@ -90,7 +93,17 @@ def _settings(args):
 def _study(args, out, progress):
     """Run the chosen study; returns (result, Markdown)."""
     from puma_fuzzy_ctc.tuning import reports
-    from puma_fuzzy_ctc.tuning.studies import lyapunov_tables_study, table2_study
+    from puma_fuzzy_ctc.tuning.studies import lyapunov_tables_study, reverdict, table2_study
+    if args.from_json:
+        if args.study not in ('table2', 'lyapunov-tables'):
+            raise UserError('--from-json goes with table2 or lyapunov-tables')
+        try:
+            old = json.loads(Path(args.from_json).read_text())
+        except (OSError, ValueError) as exc:
+            raise UserError(f'cannot read study result {args.from_json!r}: {exc}') from None
+        result = reverdict(old, args.test, args.alpha)
+        render = reports.table2_markdown if 'modes' in result else reports.tables_markdown
+        return result, render(result)
     if args.study == 'lyapunov-tables':
         result = lyapunov_tables_study(_settings(args), progress=progress)
         return result, reports.tables_markdown(result)

@@ -34,7 +34,8 @@ from puma_fuzzy_ctc.tuning.cost import TuningCost
 from puma_fuzzy_ctc.tuning.search import DEFAULT_UPDATE, default_bounds, tune
 
 __all__ = ['StudySettings', 'link_errors', 'tuned_gains', 'lyapunov_tables_study',
-           'table2_study', 'verdicts', 'rankings', 'at_bound', 'CASES', 'AT_BOUND_MARGIN']
+           'table2_study', 'verdicts', 'rankings', 'reverdict', 'at_bound', 'CASES',
+           'AT_BOUND_MARGIN']
 
 #: Plant cases of the tables: the nominal plant and the mean over uncertain draws.
 CASES = ('nominal', 'uncertain')
@@ -286,6 +287,28 @@ def verdicts(per_seed_by_name, settings):
                                   settings.test, settings.alpha)
                 for j in range(3)]
     return out
+
+
+def reverdict(result, test='wilcoxon', alpha=0.05):
+    """
+    Judge an existing table2 or lyapunov-tables result again with ``test`` at ``alpha``.
+
+    The per-seed errors stored in the result are paired by seed as `verdicts` does; the
+    result's ``verdicts``, ``ranking`` and ``settings`` (``test``, ``alpha``,
+    ``verdict_rule``) are replaced. Returns the result.
+    """
+    s = result['settings']
+    settings = StudySettings(seeds=tuple(s['seeds']), scenarios=tuple(s['scenarios']),
+                             test=test, alpha=alpha).validate()
+    if 'modes' in result:
+        per_seed = {m: e['per_seed'] for m, e in result['modes'].items()}
+    else:
+        per_seed = {n: e['tuned']['per_seed'] for n, e in result['tables'].items()}
+    result['verdicts'] = verdicts(per_seed, settings)
+    result['ranking'] = rankings(result['verdicts'])
+    s.update({'test': test, 'alpha': alpha,
+              'verdict_rule': settings.to_dict()['verdict_rule']})
+    return result
 
 
 def rankings(verdicts_by_scenario):

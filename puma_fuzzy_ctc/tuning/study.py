@@ -152,7 +152,7 @@ def run_study(out_dir, seeds=tuple(range(10)), modes=MODES, variants=('fuzzy', '
     return data
 
 
-def paired_test(game, de):
+def paired_test(game, de, names=('variant', 'reference')):
     """
     Compare two methods' best costs over the same seeds, paired by seed.
 
@@ -160,6 +160,8 @@ def paired_test(game, de):
     ----------
     game, de : sequence of float
         Best cost per seed, the same seeds in the same order.
+    names : (str, str)
+        How the verdict names the two (``game`` first).
 
     Returns
     -------
@@ -168,10 +170,12 @@ def paired_test(game, de):
         larger of the two methods' standard deviations over the seeds (ddof 1); the
         Wilcoxon signed-rank test (``wilcoxon_w``, ``wilcoxon_p``, two-sided, exact for
         small n) and the paired t-test (``t``, ``t_p``, two-sided); ``wins`` (seeds where
-        the game is lower); ``verdict``: ``tie`` when the mean difference lies within the
-        seed spread or the Wilcoxon p is >= 0.05, else which method is lower.
+        the game is lower); ``verdict``: ``tie`` when the Wilcoxon p is >= 0.05, else which
+        method is lower (issue 22: the paired test alone decides; the spread is reported,
+        not used); ``paired``: the `evaluation.paired.paired_verdict` object.
 
     """
+    from puma_fuzzy_ctc.evaluation.paired import MIN_PAIRS, paired_verdict
     from scipy import stats
     game, de = np.asarray(game, dtype=float), np.asarray(de, dtype=float)
     diff = game - de
@@ -179,13 +183,17 @@ def paired_test(game, de):
     w = stats.wilcoxon(game, de)
     t = stats.ttest_rel(game, de)
     mean_diff = float(diff.mean())
-    tie = abs(mean_diff) <= spread or w.pvalue >= 0.05
-    verdict = 'tie' if tie else ('game lower' if mean_diff < 0 else 'DE lower')
+    if diff.size < MIN_PAIRS:
+        paired, verdict = None, f'none (fewer than {MIN_PAIRS} seeds)'
+    else:
+        paired = paired_verdict(names[0], names[1], game, de)
+        verdict = {'~': 'tie', '<': f'{names[0]} lower', '>': f'{names[1]} lower'}[
+            paired['verdict']]
     return {'n': int(diff.size), 'mean_diff': mean_diff,
             'rel_diff': mean_diff / float(de.mean()), 'spread': spread,
             'wilcoxon_w': float(w.statistic), 'wilcoxon_p': float(w.pvalue),
             't': float(t.statistic), 't_p': float(t.pvalue),
-            'wins': int(np.sum(diff < 0)), 'verdict': verdict}
+            'wins': int(np.sum(diff < 0)), 'verdict': verdict, 'paired': paired}
 
 
 def _cost_table(data):
@@ -219,7 +227,7 @@ def _paired_rows(runs, mode, reference, variants):
         pairs = [(e['cost'], ref[e['seed']]) for e in runs[var] if e['seed'] in ref]
         if len(pairs) < 2:
             continue
-        r = paired_test(*zip(*pairs))
+        r = paired_test(*zip(*pairs), names=(var, reference))
         rows.append(f"| {mode} | {LABELS[var]} | {LABELS[reference]} | {r['mean_diff']:+.4f} "
                     f"({100 * r['rel_diff']:+.1f} %) | {r['spread']:.4f} | {r['wins']} of "
                     f"{r['n']} | {r['wilcoxon_w']:.0f}, {r['wilcoxon_p']:.3g} | "
@@ -230,8 +238,8 @@ def _paired_rows(runs, mode, reference, variants):
 def _paired_table(data):
     lines = ['', 'Paired by seed (same cost, same initial population, same budget): '
                  'difference = variant - reference; spread = the larger standard deviation '
-                 'over seeds; tie when the mean difference lies within the spread or '
-                 'Wilcoxon p >= 0.05 (two-sided).', '',
+                 'over seeds (reported, not used); tie when the Wilcoxon p >= 0.05 '
+                 '(exact, two-sided), else the lower one is named.', '',
              '| mode | variant | reference | mean difference (relative) | spread | seeds '
              'lower | Wilcoxon W, p | paired t, p | verdict |',
              '|---|---|---|---|---|---|---|---|---|']

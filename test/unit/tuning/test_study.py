@@ -23,13 +23,17 @@ def test_ten_seeds_all_lower_give_the_exact_wilcoxon_p():
     assert r['mean_diff'] == pytest.approx(d.mean())
     # the difference (-0.545) exceeds the spread (sd of de = 0.30): not a tie
     assert r['spread'] == pytest.approx(max(game.std(ddof=1), de.std(ddof=1)))
-    assert r['verdict'] == 'game lower'
+    assert r['verdict'] == 'variant lower'
+    assert r['paired']['p_value'] == r['wilcoxon_p'] and r['paired']['verdict'] == '<'
 
 
-def test_a_consistent_difference_within_the_seed_spread_is_a_tie():
+def test_a_consistent_difference_within_the_seed_spread_is_not_a_tie():
+    # issue 22: the runs pair by seed, so the paired test decides, not the spread
     de = np.linspace(1.0, 1.9, 10)
-    r = paired_test(de - 0.05 - 0.001 * np.arange(10), de)
-    assert r['wilcoxon_p'] < 0.01 and r['verdict'] == 'tie'
+    r = paired_test(de - 0.05 - 0.001 * np.arange(10), de, names=('max', 'de'))
+    assert r['wilcoxon_p'] < 0.01 and abs(r['mean_diff']) < r['spread']
+    assert r['verdict'] == 'max lower'
+    assert paired_test(de[:5] - 1, de[:5])['verdict'] == 'none (fewer than 6 seeds)'
 
 
 def test_tables_show_the_paired_test_per_mode():

@@ -1,0 +1,71 @@
+"""
+Every ranking sentence of the docs against the study JSON it quotes (issue 22, item 1).
+
+docs/paper_reading.md lists verdict lines ```table2 <scenario> <case> link <j>`: ...``; each
+must equal the sentence `evaluation.paired.ranking_text` writes from the verdicts of the JSON
+file, and those verdicts must follow from the JSON's own per-seed values by the paired test
+they name. docs/tuning.md's table of paired verdicts must match `tuning.study.paired_test`
+on docs/tuning_study.json.
+"""
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from puma_fuzzy_ctc.evaluation.paired import paired_verdict, ranking_text
+from puma_fuzzy_ctc.tuning.study import paired_test
+
+DOCS = Path(__file__).resolve().parents[3] / 'docs'
+SOURCES = {'table2': DOCS / 'paper_study' / 'verdicts' / 'table2_paired_t.json',
+           'lyapunov-tables': DOCS / 'paper_study' / 'verdicts' /
+           'lyapunov_tables_paired_t.json'}
+LINE = re.compile(r'^- `(table2|lyapunov-tables) (\w+) (\w+) link (\d)`: (.+)$')
+
+
+def _doc_lines():
+    text = (DOCS / 'paper_reading.md').read_text()
+    return [m.groups() for m in map(LINE.match, text.splitlines()) if m]
+
+
+def test_the_docs_quote_verdict_lines():
+    kinds = {k for k, *_ in _doc_lines()}
+    assert kinds == set(SOURCES)
+    assert sum(k == 'table2' for k, *_ in _doc_lines()) == 12   # 2 scenarios x 2 cases x 3
+
+
+@pytest.mark.parametrize('line', _doc_lines(), ids=lambda g: ' '.join(g[:4]))
+def test_each_docs_verdict_line_is_the_json_sentence(line):
+    kind, scenario, case, link, sentence = line
+    data = json.loads(SOURCES[kind].read_text())
+    verdicts = data['verdicts'][scenario][case][int(link) - 1]
+    assert sentence == ranking_text(verdicts)
+    per_seed = ({m: e['per_seed'] for m, e in data['modes'].items()} if 'modes' in data else
+                {n: e['tuned']['per_seed'] for n, e in data['tables'].items()})
+    for v in verdicts:
+        # the values are the per-seed errors of that link, in the seed order of the study
+        for key, name in (('values_a', v['a']), ('values_b', v['b'])):
+            assert v[key] == [r[scenario][case][int(link) - 1] for r in per_seed[name]]
+        again = paired_verdict(v['a'], v['b'], v['values_a'], v['values_b'], v['test'],
+                               v['alpha'])
+        assert again == v
+
+
+NAMES = {'fuzzy game': 'fuzzy', 'MAX game': 'max', 'MAX': 'max', 'DE': 'de'}
+ROW = re.compile(r'^\| (pd|flc|lyapunov) \| (fuzzy game|MAX game|MAX) vs (DE|fuzzy game) \|'
+                 r'.*\| \**([a-zA-Z ]+?)\** \|$')
+
+
+def test_tuning_md_paired_table_matches_the_study_json():
+    data = json.loads((DOCS / 'tuning_study.json').read_text())
+    rows = [m.groups() for m in map(ROW.match, (DOCS / 'tuning.md').read_text().splitlines())
+            if m]
+    assert len(rows) == 9
+    for mode, var, ref, verdict in rows:
+        runs = data['runs'][mode]
+        v, r = NAMES[var], NAMES.get(ref, 'fuzzy')
+        ref_cost = {e['seed']: e['cost'] for e in runs[r]}
+        pairs = [(e['cost'], ref_cost[e['seed']]) for e in runs[v]]
+        got = paired_test(*zip(*pairs), names=(var, ref))['verdict']
+        assert verdict.strip() == got.replace('variant', var), (mode, var, ref)
