@@ -10,7 +10,7 @@ from puma_fuzzy_ctc.errors import UserError
 __all__ = ['add_parser', 'check_output_file', 'SUITES']
 
 #: benchmark suite -> module under puma_fuzzy_ctc.benchmarks exposing run(args) -> dict
-SUITES = ('core', 'loop', 'tune', 'analyze', 'soak')
+SUITES = ('core', 'loop', 'tune', 'analyze', 'soak', 'cluster')
 
 
 def add_parser(sub):

@@ -60,6 +60,8 @@ def add_parser(sub):
     p.add_argument('--out', default='results/compare', metavar='DIR',
                    help='directory for the figures and outputs (default: results/compare)')
     p.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
+    from puma_fuzzy_ctc.cli._cluster_args import add_cluster_arguments
+    add_cluster_arguments(p, 'the Monte Carlo draws')
     p.set_defaults(func=_run)
 
 
@@ -96,7 +98,9 @@ def _run(args):
     def progress(text):
         print(f'  simulating {text} ...', file=sys.stderr, flush=True)
 
-    result = run_comparison(config, progress=progress)
+    from puma_fuzzy_ctc.cli._cluster_args import cluster_from_args
+    with cluster_from_args(args) as cluster:
+        result = run_comparison(config, progress=progress, cluster=cluster)
     table = comparison_table(result)
     print(table)
     md = ['# Comparison', '', table]

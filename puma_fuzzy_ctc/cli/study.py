@@ -73,6 +73,8 @@ def add_parser(sub):
                         'result FILE again with --test and --alpha instead of tuning')
     p.add_argument('--out', default='results/study', metavar='DIR',
                    help='directory for <study>.json and <study>.md (default results/study)')
+    from puma_fuzzy_ctc.cli._cluster_args import add_cluster_arguments
+    add_cluster_arguments(p, 'the tuner seeds')
     p.set_defaults(func=_run)
 
 
@@ -90,7 +92,7 @@ def _settings(args):
                          alpha=args.alpha, open_rounds=args.open_rounds).validate()
 
 
-def _study(args, out, progress):
+def _study(args, out, progress, cluster):
     """Run the chosen study; returns (result, Markdown)."""
     from puma_fuzzy_ctc.tuning import reports
     from puma_fuzzy_ctc.tuning.studies import lyapunov_tables_study, reverdict, table2_study
@@ -105,10 +107,13 @@ def _study(args, out, progress):
         render = reports.table2_markdown if 'modes' in result else reports.tables_markdown
         return result, render(result)
     if args.study == 'lyapunov-tables':
-        result = lyapunov_tables_study(_settings(args), progress=progress)
+        result = lyapunov_tables_study(_settings(args), progress=progress, cluster=cluster)
         return result, reports.tables_markdown(result)
     if args.study == 'table2':
-        result = table2_study(_settings(args), modes=tuple(args.modes), progress=progress)
+        partial = out / 'table2.partial.json'
+        result = table2_study(_settings(args), modes=tuple(args.modes), progress=progress,
+                              cluster=cluster,
+                              save=lambda r: partial.write_text(json.dumps(r, indent=1)))
         _write_best_gains(out / 'table2_gains.yaml', result)
         return result, reports.table2_markdown(result)
     if args.gains and not Path(args.gains).is_file():
@@ -130,7 +135,10 @@ def _run(args):
     def progress(text):
         print(f'  {text} ...', file=sys.stderr, flush=True)
 
-    result, text = _study(args, out, progress)
+    from puma_fuzzy_ctc.cli._cluster_args import cluster_from_args
+    with cluster_from_args(args) as cluster:
+        result, text = _study(args, out, progress, cluster)
+    result.setdefault('settings', {})['cluster'] = cluster.to_dict()
     if result.get('verdicts'):
         from puma_fuzzy_ctc.tuning.reports import verdicts_markdown
         text += '\n\nPaired verdicts (' + result['settings']['verdict_rule'] + '):\n\n' \

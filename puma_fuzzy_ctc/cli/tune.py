@@ -67,17 +67,17 @@ def add_parser(sub):
                    help='rule file replacing the fuzzy mode\'s table (`puma-fuzzy-ctc rules '
                         '--yaml` prints one)')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
+    from puma_fuzzy_ctc.cli._cluster_args import add_cluster_arguments
+    add_cluster_arguments(p, "the population's simulations")
     p.set_defaults(func=_run)
 
 
 def _run(args):
     from pathlib import Path
-    import sys
 
     import numpy as np
 
     from puma_fuzzy_ctc import tuning
-    from puma_fuzzy_ctc.control.laws import default_gains
 
     if args.method == 'de' and args.update is not None:
         raise UserError('--update applies to --method pd-game only; drop it for de')
@@ -96,6 +96,20 @@ def _run(args):
                              nominal=not args.no_nominal, uncertain=args.uncertain,
                              plant_seed=args.plant_seed, sat_allow=args.sat_allow,
                              rules=args.rules or None)
+    from puma_fuzzy_ctc.cli._cluster_args import cluster_from_args
+    with cluster_from_args(args) as cluster:
+        cost.cluster = cluster
+        return _tune_and_write(args, cost, update)
+
+
+def _tune_and_write(args, cost, update):
+    """Tune with ``cost`` (its cluster started), write the gains file, print the summary."""
+    import sys
+
+    import numpy as np
+
+    from puma_fuzzy_ctc import tuning
+    from puma_fuzzy_ctc.control.laws import default_gains
     bar = None
     if not args.no_progress:
         from tqdm import tqdm

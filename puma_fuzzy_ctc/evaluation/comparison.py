@@ -98,7 +98,7 @@ def _step_metrics(scn, res):
                             start=start, target=target)
 
 
-def run_comparison(config, progress=None):
+def run_comparison(config, progress=None, cluster=None):
     """
     Run the comparison described by ``config``.
 
@@ -108,13 +108,18 @@ def run_comparison(config, progress=None):
         Every setting of the run.
     progress : callable, optional
         Called with a short text before each simulation batch.
+    cluster : evaluation.cluster.Cluster, optional
+        Where the Monte Carlo draws run, in chunks (default in process; the numbers are
+        bit-identical either way).
 
     Returns
     -------
     ComparisonResult
 
     """
+    from puma_fuzzy_ctc.evaluation.cluster import Cluster
     config.validate()
+    cluster = cluster or Cluster()
     pset = load_parameter_set(config.parameter_set)
     draw = pset.sample(config.draw_seed)
     rules = load_rule_table(config.rules_file) if config.rules_file else None
@@ -140,16 +145,32 @@ def run_comparison(config, progress=None):
             if config.monte_carlo:
                 if progress:
                     progress(f'{name} {mode} monte carlo x{config.monte_carlo}')
-                draws = pset.sample(config.monte_carlo_seed, config.monte_carlo)
-                mc = simulate(scn, mode, gains=gains[mode], plant=draws, model=pset.values,
-                              torque_limits=config.torque_limits, dt=config.dt,
-                              substeps=config.substeps, **law)
-                mm = _step_metrics(scn, mc)
-                stats = {k: {'mean': np.mean(v, axis=0), 'p95': np.percentile(v, 95, axis=0)}
-                         for k, v in mm.items()}
-                stats['diverged'] = int(mc.diverged.sum())
-                result.monte_carlo[name, mode] = stats
+                result.monte_carlo[name, mode] = _monte_carlo(config, scn, mode, gains[mode],
+                                                              pset, law, cluster)
     return result
+
+
+def _mc_task(task):
+    """Worker task: the step metrics and divergences of one chunk of Monte Carlo draws."""
+    config, scn, mode, gains, plants, model, law = task
+    mc = simulate(scn, mode, gains=gains, plant=plants, model=model,
+                  torque_limits=config.torque_limits, dt=config.dt, substeps=config.substeps,
+                  **law)
+    return _step_metrics(scn, mc), mc.diverged
+
+
+def _monte_carlo(config, scn, mode, gains, pset, law, cluster):
+    """Mean and 95th percentile of every metric over the draws (chunks on the cluster)."""
+    from puma_fuzzy_ctc.evaluation.cluster import chunks
+    draws = pset.sample(config.monte_carlo_seed, config.monte_carlo)
+    parts = chunks(draws.shape[0], cluster.size)
+    out = cluster.map(_mc_task, [(config, scn, mode, gains, draws[sl], pset.values, law)
+                                 for sl in parts])
+    mm = {k: np.concatenate([m[k] for m, _ in out]) for k in out[0][0]}
+    stats = {k: {'mean': np.mean(v, axis=0), 'p95': np.percentile(v, 95, axis=0)}
+             for k, v in mm.items()}
+    stats['diverged'] = int(sum(int(d.sum()) for _, d in out))
+    return stats
 
 
 def _select(res, index):

@@ -71,6 +71,9 @@ class TuningCost:
     rules : None, str, Path or array_like, shape (7, 7)
         Rule table of the fuzzy modes (a rule file, see `control.rules`); ``None``: the
         mode's own table.
+    cluster : evaluation.cluster.Cluster, optional
+        Where a population's candidates are simulated: split into one chunk per worker
+        (the costs are bit-identical to in process; default in process).
 
     Attributes
     ----------
@@ -85,7 +88,7 @@ class TuningCost:
 
     def __init__(self, mode, scenarios=('step', 'ramp'), duration=4.0, params=None,
                  nominal=True, uncertain=1, plant_seed=0, sat_allow=0.5, sat_weight=10.0,
-                 divergence_cost=1e3, substeps=1, max_batch=4096, rules=None):
+                 divergence_cost=1e3, substeps=1, max_batch=4096, rules=None, cluster=None):
         from puma_fuzzy_ctc.control.laws import mode_code
         from puma_fuzzy_ctc.model.params import DEFAULT_SET, load_parameter_set
         from puma_fuzzy_ctc.control.reference import load_scenario
@@ -122,6 +125,13 @@ class TuningCost:
         self.n_evaluations = 0
         self.n_runs = 0
         self.n_calls = 0
+        self.cluster = cluster
+
+    def __getstate__(self):
+        # a cost sent to a worker runs in process there (a Dask client does not pickle)
+        state = dict(self.__dict__)
+        state['cluster'] = None
+        return state
 
     def settings(self):
         """Every setting of the cost (written into the tuner's output)."""
@@ -175,11 +185,32 @@ class TuningCost:
                 self.n_runs += res.diverged.size
         return out
 
+    def _parallel_run_costs(self, gains, plants):
+        """`run_costs` with the candidates split over the cluster's workers."""
+        from puma_fuzzy_ctc.evaluation.cluster import chunks
+        arrays = {k: np.asarray(gains[k], dtype=float).reshape(-1, 3)
+                  for k in ('kp', 'kd', 'ku')}
+        parts = chunks(arrays['kp'].shape[0], self.cluster.size)
+        tasks = [(self, {k: v[sl] for k, v in arrays.items()}, plants) for sl in parts]
+        out = np.concatenate(self.cluster.map(_chunk_run_costs, tasks))
+        self.n_calls += len(parts) * len(self.scenarios)
+        self.n_runs += out.size
+        return out
+
     def __call__(self, gains):
         """Cost of N candidates (``kp``, ``kd``, ``ku`` each shape (N, 3)); shape (N,)."""
-        runs = self.run_costs(gains, self.plants)
+        if self.cluster is not None and self.cluster.parallel:
+            runs = self._parallel_run_costs(gains, self.plants)
+        else:
+            runs = self.run_costs(gains, self.plants)
         self.n_evaluations += runs.shape[0]
         return np.einsum('nps,p->n', runs, self.weights)
+
+
+def _chunk_run_costs(task):
+    """Worker task: `TuningCost.run_costs` of one chunk of candidates."""
+    cost, gains, plants = task
+    return cost.run_costs(gains, plants)
 
 
 def robustness(mode, gains, n=200, seed=1, scenarios=('step', 'ramp'), duration=4.0,

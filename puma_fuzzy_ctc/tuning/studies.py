@@ -199,20 +199,31 @@ def _spread(records):
     return out
 
 
-def _tune_seeds(mode, settings, rules, progress, label, bounds):
-    results = []
-    for seed in settings.seeds:
-        if progress:
-            progress(f'{label}: tuning seed {seed}')
-        results.append(tuned_gains(mode, seed, settings, rules, bounds))
-    return results
+def _tune_task(task):
+    """Worker task: `tuned_gains` of one seed."""
+    return tuned_gains(*task)
 
 
-def _tuned_entry(mode, settings, rules, progress, label):
+def _errors_task(task):
+    """Worker task: `link_errors` of one gain set."""
+    return link_errors(*task)
+
+
+def _tune_seeds(mode, settings, rules, progress, label, bounds, cluster):
+    if progress:
+        progress(f'{label}: tuning seeds {list(settings.seeds)} '
+                 f'({cluster.to_dict()["where"]})')
+    return cluster.map(_tune_task, [(mode, seed, settings, rules, bounds)
+                                    for seed in settings.seeds])
+
+
+def _tuned_entry(mode, settings, rules, progress, label, cluster=None):
+    from puma_fuzzy_ctc.evaluation.cluster import Cluster
+    cluster = cluster or Cluster()
     bounds = _bounds(mode, settings) or default_bounds(mode)
     boxes = []
     for round_ in range(settings.open_rounds + 1):
-        results = _tune_seeds(mode, settings, rules, progress, label, bounds)
+        results = _tune_seeds(mode, settings, rules, progress, label, bounds, cluster)
         flags = [at_bound(r.gains.to_dict(), bounds) for r in results]
         touched = any(f for per in flags for fl in per.values() for f in fl)
         boxes.append({'bounds': {k: list(v) for k, v in bounds.items()},
@@ -220,15 +231,14 @@ def _tuned_entry(mode, settings, rules, progress, label):
         if not touched or round_ == settings.open_rounds:
             break
         bounds = _widened(bounds, flags, settings.open_factor)
-    gains, per_seed = {}, []
-    for seed, result, flag in zip(settings.seeds, results, flags):
-        gains[int(seed)] = {**result.gains.to_dict(), 'cost': result.cost, 'at_bound': flag}
-        per_seed.append(link_errors(mode, result.gains, settings, rules))
+    gains = {int(seed): {**result.gains.to_dict(), 'cost': result.cost, 'at_bound': flag}
+             for seed, result, flag in zip(settings.seeds, results, flags)}
+    per_seed = cluster.map(_errors_task, [(mode, r.gains, settings, rules) for r in results])
     return {'gains': gains, 'per_seed': per_seed, 'summary': _spread(per_seed),
             'bounds': boxes[-1]['bounds'], 'boxes': boxes}
 
 
-def lyapunov_tables_study(settings, tables=ADMISSIBLE_TABLES, progress=None):
+def lyapunov_tables_study(settings, tables=ADMISSIBLE_TABLES, progress=None, cluster=None):
     """
     Compare the admissible Lyapunov tables per link, default and tuned gains.
 
@@ -247,9 +257,10 @@ def lyapunov_tables_study(settings, tables=ADMISSIBLE_TABLES, progress=None):
         if progress:
             progress(f'{name}: default gains')
         entry = {'table': table.tolist(),
-                 'default': link_errors('lyapunov', default_gains('lyapunov'), settings,
+                 'default': link_errors('lyapunov', default_gains('lyapunov', table=table),
+                                        settings,
                                         table)}
-        entry['tuned'] = _tuned_entry('lyapunov', settings, table, progress, name)
+        entry['tuned'] = _tuned_entry('lyapunov', settings, table, progress, name, cluster)
         out['tables'][name] = entry
     out['verdicts'] = verdicts({n: e['tuned']['per_seed'] for n, e in out['tables'].items()},
                                settings)
@@ -319,7 +330,7 @@ def rankings(verdicts_by_scenario):
             for name, cases in verdicts_by_scenario.items()}
 
 
-def table2_study(settings, modes=MODES, progress=None):
+def table2_study(settings, modes=MODES, progress=None, cluster=None, save=None):
     """
     Measure the paper's Table 2: error per link of each mode with its tuned gains.
 
@@ -333,7 +344,9 @@ def table2_study(settings, modes=MODES, progress=None):
     settings.validate()
     out = {'settings': settings.to_dict(), 'modes': {}}
     for mode in modes:
-        out['modes'][mode] = _tuned_entry(mode, settings, None, progress, mode)
+        out['modes'][mode] = _tuned_entry(mode, settings, None, progress, mode, cluster)
+        if save:
+            save(out)   # a long run keeps every mode it finished
     out['verdicts'] = verdicts({m: e['per_seed'] for m, e in out['modes'].items()}, settings)
     out['ranking'] = rankings(out['verdicts'])
     return out
