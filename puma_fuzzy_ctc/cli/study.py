@@ -18,7 +18,7 @@ from puma_fuzzy_ctc.tuning.reports import (effort_markdown, robustness_markdown,
 __all__ = ['add_parser', 'tables_markdown', 'table2_markdown', 'robustness_markdown',
            'effort_markdown']
 
-STUDIES = ('lyapunov-tables', 'table2', 'robustness', 'effort', 'stability')
+STUDIES = ('lyapunov-tables', 'table2', 'robustness', 'effort', 'stability', 'heldout')
 
 
 def add_parser(sub):
@@ -34,7 +34,9 @@ def add_parser(sub):
                     'the gains of --gains under joint friction, sensor noise and delay. '
                     'effort: the modes scaled to the same RMS torque. stability: from a grid '
                     'of initial errors per joint, which runs converge with the torque '
-                    'limits, each mode.')
+                    'limits, each mode. heldout: the per-seed gains of a table2 result '
+                    '(--from-json) on steps of 0.1, 0.5, 1.5 rad, a sinusoid and a plant '
+                    '30 %% heavier or lighter, with paired verdicts.')
     p.add_argument('study', choices=STUDIES, help='which study')
     p.add_argument('--seeds', type=int, nargs='+', default=list(range(8)),
                    help='tuner seeds (default: 0..7; the paired Wilcoxon verdicts need at '
@@ -92,18 +94,27 @@ def _settings(args):
                          alpha=args.alpha, open_rounds=args.open_rounds).validate()
 
 
+def _read_result(path):
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise UserError(f'cannot read study result {path!r}: {exc}') from None
+
+
 def _study(args, out, progress, cluster):
     """Run the chosen study; returns (result, Markdown)."""
     from puma_fuzzy_ctc.tuning import reports
     from puma_fuzzy_ctc.tuning.studies import lyapunov_tables_study, reverdict, table2_study
+    if args.study == 'heldout':
+        from puma_fuzzy_ctc.tuning.heldout import heldout_study
+        if not args.from_json:
+            raise UserError('heldout needs --from-json TABLE2_JSON (a `study table2` result)')
+        result = heldout_study(_read_result(args.from_json), args.test, args.alpha)
+        return result, reports.heldout_markdown(result)
     if args.from_json:
         if args.study not in ('table2', 'lyapunov-tables'):
-            raise UserError('--from-json goes with table2 or lyapunov-tables')
-        try:
-            old = json.loads(Path(args.from_json).read_text())
-        except (OSError, ValueError) as exc:
-            raise UserError(f'cannot read study result {args.from_json!r}: {exc}') from None
-        result = reverdict(old, args.test, args.alpha)
+            raise UserError('--from-json goes with table2, lyapunov-tables or heldout')
+        result = reverdict(_read_result(args.from_json), args.test, args.alpha)
         render = reports.table2_markdown if 'modes' in result else reports.tables_markdown
         return result, render(result)
     if args.study == 'lyapunov-tables':
@@ -139,7 +150,7 @@ def _run(args):
     with cluster_from_args(args) as cluster:
         result, text = _study(args, out, progress, cluster)
     result.setdefault('settings', {})['cluster'] = cluster.to_dict()
-    if result.get('verdicts'):
+    if result.get('verdicts') and args.study != 'heldout':
         from puma_fuzzy_ctc.tuning.reports import verdicts_markdown
         text += '\n\nPaired verdicts (' + result['settings']['verdict_rule'] + '):\n\n' \
             + verdicts_markdown(result['verdicts'])

@@ -13,7 +13,7 @@ from puma_fuzzy_ctc.tuning.gains_file import gains_file_modes
 
 __all__ = ['gains_by_mode', 'best_gains_yaml', 'robustness_study', 'effort_study',
            'stability_study', 'tables_markdown', 'table2_markdown', 'robustness_markdown',
-           'effort_markdown', 'stability_markdown', 'verdicts_markdown']
+           'effort_markdown', 'stability_markdown', 'verdicts_markdown', 'heldout_markdown']
 
 
 def gains_by_mode(path, modes=MODES):
@@ -170,4 +170,16 @@ def verdicts_markdown(verdicts):
                 rows += [[name, case, str(j + 1), v['a'], v['b'], v['test'],
                           f"{v['p_value']:.3g}", f"{v['a']} {v['verdict']} {v['b']}"]
                          for v in pairs]
+    return markdown_table(head, rows)
+
+
+def heldout_markdown(result):
+    """Render the held-out study: mean IAE per link over the seeds, and each case's verdicts."""
+    head = ['case', 'mode'] + [f'IAE link {j + 1} (mean over seeds)' for j in range(3)]
+    rows = []
+    for case in result['verdicts']:
+        for mode, seeds in result['modes'].items():
+            mean = [sum(s[case][j] for s in seeds.values()) / len(seeds) for j in range(3)]
+            rows.append([case, mode] + [f'{m:.4g}' for m in mean])
+        rows.append([case, 'verdicts'] + result['ranking'][case])
     return markdown_table(head, rows)
