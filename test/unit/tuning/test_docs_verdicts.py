@@ -69,3 +69,33 @@ def test_tuning_md_paired_table_matches_the_study_json():
         pairs = [(e['cost'], ref_cost[e['seed']]) for e in runs[v]]
         got = paired_test(*zip(*pairs), names=(var, ref))['verdict']
         assert verdict.strip() == got.replace('variant', var), (mode, var, ref)
+
+
+# The held-out sentences of docs/paper_reading.md: (case, link, lower, higher, p as quoted)
+HELDOUT_CLAIMS = [
+    ('sinusoid 0.5 rad 0.5 Hz', 1, 'flc', 'pd', '0.031'),
+    ('sinusoid 0.5 rad 0.5 Hz', 2, 'flc', 'pd', '0.028'),
+    ('sinusoid 0.5 rad 0.5 Hz', 3, 'flc', 'pd', '0.0005'),
+    ('sinusoid 0.5 rad 0.5 Hz', 3, 'lyapunov', 'pd', '0.029'),
+    ('step 0.5 rad', 1, 'lyapunov', 'pd', '0.037'),
+    ('step 1.5 rad', 3, 'pd', 'lyapunov', '0.04'),
+    ('step 1 rad, plant +30 %', 1, 'pd', 'lyapunov', '0.011'),
+    ('step 1 rad, plant +30 %', 2, 'flc', 'pd', '0.011'),
+    ('step 1 rad, plant -30 %', 2, 'flc', 'pd', '0.018'),
+]
+
+
+def test_heldout_sentences_match_the_json():
+    data = json.loads((DOCS / 'paper_study' / 'heldout' / 'heldout.json').read_text())
+    text = (DOCS / 'paper_reading.md').read_text()
+    text = text[text.index('## Issue 22'):]
+    for case, link, low, high, p in HELDOUT_CLAIMS:
+        assert p in text
+        (v,) = [v for v in data['verdicts'][case][link - 1] if {v['a'], v['b']} == {low, high}]
+        assert v['verdict'] == ('<' if v['a'] == low else '>'), (case, link)
+        assert f"{v['p_value']:.2g}" == f'{float(p):.2g}', (case, link)
+    # "No case makes Lyapunov FLCTC lowest on every link"
+    for case, links in data['verdicts'].items():
+        lowest = [all(v['verdict'] == ('<' if v['a'] == 'lyapunov' else '>')
+                      for v in pairs if 'lyapunov' in (v['a'], v['b'])) for pairs in links]
+        assert not all(lowest), case
