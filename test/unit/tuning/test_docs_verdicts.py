@@ -99,3 +99,20 @@ def test_heldout_sentences_match_the_json():
         lowest = [all(v['verdict'] == ('<' if v['a'] == 'lyapunov' else '>')
                       for v in pairs if 'lyapunov' in (v['a'], v['b'])) for pairs in links]
         assert not all(lowest), case
+
+
+def test_open_box_sentences_match_the_json():
+    # docs/tuning.md "Open boxes": no gain of the last round at a bound; the only verdicts
+    # that are not ties are pd < lyapunov on step link 1, nominal and uncertain
+    data = json.loads((DOCS / 'paper_study_open' / 'table2.json').read_text())
+    for mode, entry in data['modes'].items():
+        assert not entry['boxes'][-1]['any_at_bound'], mode
+        assert not any(f for g in entry['gains'].values() for fl in g['at_bound'].values()
+                       for f in fl), mode
+    found = {(sc, case, j + 1, v['a'], v['verdict'], v['b'])
+             for sc, cases in data['verdicts'].items() for case, links in cases.items()
+             for j, pairs in enumerate(links) for v in pairs if v['verdict'] != '~'}
+    assert found == {('step', 'nominal', 1, 'pd', '<', 'lyapunov'),
+                     ('step', 'uncertain', 1, 'pd', '<', 'lyapunov')}
+    assert sum(len(p) for c in data['verdicts'].values() for links in c.values()
+               for p in links) == 72
