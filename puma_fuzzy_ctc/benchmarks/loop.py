@@ -16,6 +16,9 @@ cannot be read without):
 * a lockstep run (one step per round trip);
 * optionally (``--load N``) the same realtime runs and the pair again with N busy-looping
   processes beside them (reported, not gated);
+* optionally (``--burst-load S [S ...]``) the FIFO pair, the default run and the pair
+  again under a burst load taking S % of every CPU above our priorities
+  (`puma_fuzzy_ctc.benchmarks.burst`; issue 25's degradation bound is reported);
 * optionally (``--idle-spin N``) the default run and the FIFO pair again with N busy loops
   under SCHED_IDLE, which run only when nothing else wants a CPU: they keep the (virtual)
   CPUs from halting, so a wake-up does not wait for an idle CPU to come back (what
@@ -38,18 +41,19 @@ minutes (docs/benchmarks.md, fourth round).
 Also ``python -m puma_fuzzy_ctc.benchmarks.loop [--duration S] [--out MD]``.
 """
 
-import argparse
 import math
 import os
-import platform
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from types import SimpleNamespace
 
+from puma_fuzzy_ctc.benchmarks.load import Background, cpu_times, steal_share
+from puma_fuzzy_ctc.benchmarks.loop_report import main, markdown
+from puma_fuzzy_ctc.machine import machine_details
 from puma_fuzzy_ctc.wire import CONTROLLER_STATUS, PLANT_STATUS
 
-__all__ = ['run', 'machine', 'main', 'markdown', 'target_met', 'bracket', 'TARGETS',
+__all__ = ['run', 'main', 'markdown', 'target_met', 'bracket', 'TARGETS',
            'RATIO_TARGETS', 'PAIR_FIGURES']
 
 #: name -> (target, unit, sense) of the default-settings realtime run (issue 12).
@@ -67,43 +71,8 @@ RATIO_TARGETS = {
 }
 
 
-def machine():
-    """nproc, CPU model, Python version, load average."""
-    model = ''
-    try:
-        for line in open('/proc/cpuinfo'):
-            if line.startswith('model name'):
-                model = line.split(':', 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {'nproc': os.cpu_count(), 'cpu': model or platform.processor(),
-            'python': platform.python_version(), 'loadavg_1min_at_start': _load()}
-
-
-def cpu_times():
-    """Return (steal, total) CPU time of all CPUs since boot, in clock ticks, or None."""
-    try:
-        with open('/proc/stat') as f:
-            fields = f.readline().split()
-    except OSError:
-        return None
-    if fields[:1] != ['cpu'] or len(fields) < 9:
-        return None
-    # user nice system idle iowait irq softirq steal (guest time is inside user and nice)
-    ticks = [int(x) for x in fields[1:9]]
-    return ticks[7], sum(ticks)
-
-
-def steal_share(before, after):
-    """Percent of the CPU time between two `cpu_times` the hypervisor gave to others."""
-    if before is None or after is None or after[1] <= before[1]:
-        return float('nan')
-    return 100.0 * (after[0] - before[0]) / (after[1] - before[1])
-
-
 class _Steal:
-    """The steal share while the block runs (``.share``, %)."""
+    """The steal share while the block runs (``.share``, %; `load.steal_share`)."""
 
     def __enter__(self):
         self.share, self._t0 = float('nan'), cpu_times()
@@ -120,32 +89,6 @@ def _load():
         return None
 
 
-class _Background:
-    """
-    ``n`` busy-looping Python processes while the block runs.
-
-    Normal priority, or with ``idle`` SCHED_IDLE: they then get a CPU only when no other
-    thread wants it (set before the block starts).
-    """
-
-    def __init__(self, n, idle=False):
-        self.n, self.idle, self.procs = n, idle, []
-
-    def __enter__(self):
-        for _ in range(self.n):
-            proc = subprocess.Popen([sys.executable, '-c', 'while True: pass'])
-            self.procs.append(proc)
-            if self.idle:
-                os.sched_setscheduler(proc.pid, os.SCHED_IDLE, os.sched_param(0))
-        return self
-
-    def __exit__(self, *exc):
-        for proc in self.procs:
-            proc.kill()
-            proc.wait()
-        self.procs = []
-
-
 def _f(values, key):
     try:
         return float(values[key])
@@ -157,6 +100,7 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
     """One realtime run with the recorder (and the echo); the nodes' figures and the bag's."""
     from puma_fuzzy_ctc.benchmarks.echo import ECHO_TOPIC
     from puma_fuzzy_ctc.benchmarks.loop_record import record_figures
+    from puma_fuzzy_ctc.benchmarks.viewer_client import viewer_figures, viewer_for
     from puma_fuzzy_ctc.control.reference import load_scenario
     from puma_fuzzy_ctc.graph.launcher import NodeSpec, run_graph
     scenario = load_scenario('ramp', duration=duration)
@@ -166,7 +110,7 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
                           {'executor': 'events'}, subscribes_states=True)]
         plant_parameters = {'probe_topic': ECHO_TOPIC}
     load0 = _load()
-    with _Steal() as steal:
+    with _Steal() as steal, viewer_for(_FOXGLOVE_PORT[0], extra) as viewer:
         out = _retry(lambda attempt: run_graph(
             Path(tmp) / f'rt_{tag}_{attempt}', 'lyapunov', scenario, duration, 'realtime',
             domain_id=domain_id, extra_nodes=extra, fifo_priority=priority,
@@ -204,7 +148,12 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False):
            if n != 'machine_total'},
     }
     fig.update(record_figures(out.bag, steps=int(round(sim / 1e-3)) if sim else None))
+    fig.update(viewer_figures(viewer))
     return fig
+
+
+#: ``--foxglove PORT``: every realtime run with the live view and a subscribed viewer.
+_FOXGLOVE_PORT = [None]
 
 
 def _retry(start, attempts=3):
@@ -290,47 +239,63 @@ def target_met(value, target, sense):
     return value >= target if sense == 'min' else value <= target
 
 
-def run(args):
-    """Run the loop benchmark; return machine, figures, targets, ratios and every run."""
+def _settings(args):
+    """Return the run's settings from ``args`` (argparse, or any object with them)."""
     duration = float(getattr(args, 'duration', None) or 30.0)
-    pair_s = float(getattr(args, 'pair_duration', None) or min(duration, 10.0))
-    lock_s = float(getattr(args, 'lockstep_duration', None) or min(duration, 5.0))
-    load_n = int(getattr(args, 'load', 0) or 0)
-    spin_n = int(getattr(args, 'idle_spin', 0) or 0)
-    priority = int(getattr(args, 'priority', 50))
-    echo = bool(getattr(args, 'echo', False))
-    info = machine()
-    pair_dom = 150 + os.getpid() % 80
-    runs = {}
-    with tempfile.TemporaryDirectory(prefix='bench_loop_') as tmp:
-        # each graph run between two runs of its pair (the ratios take their mean), so a
-        # host that speeds up or slows down meanwhile moves both sides alike; the graph
-        # runs take domain None: run_graph probes for a free one
-        runs['pair'] = _pair(pair_s, pair_dom)
-        runs['realtime_no_priority'] = _realtime(tmp, duration, None, 0, 'normal', echo)
-        runs['pair_after'] = _pair(pair_s, pair_dom)
-        if priority > 0:  # the floor of the default run: the pair under the same FIFO
-            runs['pair_fifo'] = _pair(pair_s, pair_dom, priority)
-        runs['realtime_default'] = _realtime(tmp, duration, None, priority, 'default', echo)
-        if priority > 0:
-            runs['pair_fifo_after'] = _pair(pair_s, pair_dom, priority)
-        # lockstep's floor: the answers through a callback, normal scheduling (as lockstep)
-        runs['pair_callback'] = _pair(pair_s, pair_dom, 0, 'callback')
-        runs['lockstep'] = _lockstep(tmp, lock_s, None)
-        runs['pair_callback_after'] = _pair(pair_s, pair_dom, 0, 'callback')
-        if load_n:
-            with _Background(load_n):
-                runs['pair_loaded'] = _pair(pair_s, pair_dom)
-                runs['realtime_default_loaded'] = _realtime(
-                    tmp, duration, None, priority, 'default_loaded', echo)
-                runs['realtime_no_priority_loaded'] = _realtime(
-                    tmp, duration, None, 0, 'normal_loaded', echo)
-        if spin_n:
-            with _Background(spin_n, idle=True):
-                if priority > 0:
-                    runs['pair_fifo_idle_spin'] = _pair(pair_s, pair_dom, priority)
-                runs['realtime_default_idle_spin'] = _realtime(
-                    tmp, duration, None, priority, 'default_idle_spin', echo)
+    return SimpleNamespace(
+        duration=duration,
+        pair_s=float(getattr(args, 'pair_duration', None) or min(duration, 10.0)),
+        lock_s=float(getattr(args, 'lockstep_duration', None) or min(duration, 5.0)),
+        load_n=int(getattr(args, 'load', 0) or 0),
+        spin_n=int(getattr(args, 'idle_spin', 0) or 0),
+        priority=int(getattr(args, 'priority', 50)),
+        echo=bool(getattr(args, 'echo', False)),
+        shares=list(getattr(args, 'burst_load', None) or []),
+        pair_dom=150 + os.getpid() % 80)
+
+
+def _quiet_runs(tmp, s, runs):
+    """Run the gated runs, each graph run between two runs of its pair (the ratios' mean)."""
+    # a host that speeds up or slows down meanwhile moves both sides alike; the graph
+    # runs take domain None: run_graph probes for a free one
+    runs['pair'] = _pair(s.pair_s, s.pair_dom)
+    runs['realtime_no_priority'] = _realtime(tmp, s.duration, None, 0, 'normal', s.echo)
+    runs['pair_after'] = _pair(s.pair_s, s.pair_dom)
+    if s.priority > 0:  # the floor of the default run: the pair under the same FIFO
+        runs['pair_fifo'] = _pair(s.pair_s, s.pair_dom, s.priority)
+    runs['realtime_default'] = _realtime(tmp, s.duration, None, s.priority, 'default',
+                                         s.echo)
+    if s.priority > 0:
+        runs['pair_fifo_after'] = _pair(s.pair_s, s.pair_dom, s.priority)
+    # lockstep's floor: the answers through a callback, normal scheduling (as lockstep)
+    runs['pair_callback'] = _pair(s.pair_s, s.pair_dom, 0, 'callback')
+    runs['lockstep'] = _lockstep(tmp, s.lock_s, None)
+    runs['pair_callback_after'] = _pair(s.pair_s, s.pair_dom, 0, 'callback')
+
+
+def _loaded_runs(tmp, s, runs):
+    """Run the reported runs beside busy loops, SCHED_IDLE loops and burst loads."""
+    if s.load_n:
+        with Background(s.load_n):
+            runs['pair_loaded'] = _pair(s.pair_s, s.pair_dom)
+            runs['realtime_default_loaded'] = _realtime(
+                tmp, s.duration, None, s.priority, 'default_loaded', s.echo)
+            runs['realtime_no_priority_loaded'] = _realtime(
+                tmp, s.duration, None, 0, 'normal_loaded', s.echo)
+    if s.spin_n:
+        with Background(s.spin_n, idle=True):
+            if s.priority > 0:
+                runs['pair_fifo_idle_spin'] = _pair(s.pair_s, s.pair_dom, s.priority)
+            runs['realtime_default_idle_spin'] = _realtime(
+                tmp, s.duration, None, s.priority, 'default_idle_spin', s.echo)
+    if s.shares:
+        from puma_fuzzy_ctc.benchmarks.burst import burst_runs
+        runs.update(burst_runs(
+            s.shares, lambda: _pair(s.pair_s, s.pair_dom, s.priority),
+            lambda tag: _realtime(tmp, s.duration, None, s.priority, tag, s.echo)))
+
+
+def _all_ratios(runs, s):
     pair = bracket(runs['pair'], runs['pair_after'])
     callback = bracket(runs['pair_callback'], runs['pair_callback_after'])
     fifo = (bracket(runs['pair_fifo'], runs['pair_fifo_after']) if 'pair_fifo' in runs
@@ -339,11 +304,13 @@ def run(args):
                                callback)}
     ratios['quiet_default_priority'] = _ratios(fifo, runs['realtime_default'],
                                                runs['lockstep'], callback)
-    if load_n:
+    if s.load_n:
         ratios['loaded'] = _ratios(runs['pair_loaded'], runs['realtime_no_priority_loaded'],
                                    runs['lockstep'], callback)
-    figures = dict(runs['realtime_default'])
-    figures.update(ratios['quiet'])
+    return ratios
+
+
+def _targets(figures, ratios, degradation):
     targets = {}
     for key, (target, unit, sense) in TARGETS.items():
         value = figures[key]
@@ -355,117 +322,39 @@ def run(args):
         value = ratios['quiet'][key]
         targets[key] = {'value': value, 'target': target, 'unit': 'x', 'sense': 'max',
                         'met': target_met(value, target, 'max')}
-    return {'machine': info, 'figures': figures, 'targets': targets, 'ratios': ratios,
-            'runs': runs,
-            'settings': {'realtime_duration_s': duration, 'pair_duration_s': pair_s,
-                         'lockstep_duration_s': lock_s, 'background_load_processes': load_n,
-                         'idle_spin_processes': spin_n,
-                         'thread_priority_default_run': priority, 'mode': 'lyapunov',
+    for tag, d in degradation.items():
+        targets[f'missed_share_{tag}'] = {'value': d['missed_run'], 'target': d['bound'],
+                                          'unit': 'points', 'sense': 'max', 'met': d['met']}
+    return targets
+
+
+def run(args):
+    """Run the loop benchmark; return machine, figures, targets, ratios and every run."""
+    s = _settings(args)
+    _FOXGLOVE_PORT[0] = getattr(args, 'foxglove', None)
+    info = machine_details()
+    runs = {}
+    with tempfile.TemporaryDirectory(prefix='bench_loop_') as tmp:
+        _quiet_runs(tmp, s, runs)
+        _loaded_runs(tmp, s, runs)
+    ratios = _all_ratios(runs, s)
+    figures = dict(runs['realtime_default'])
+    figures.update(ratios['quiet'])
+    degradation = {}
+    if s.shares:
+        from puma_fuzzy_ctc.benchmarks.burst import degradation as _degradation
+        degradation = _degradation(runs, s.shares)
+    return {'machine': info, 'figures': figures,
+            'targets': _targets(figures, ratios, degradation), 'ratios': ratios,
+            'runs': runs, 'degradation': degradation,
+            'settings': {'realtime_duration_s': s.duration, 'pair_duration_s': s.pair_s,
+                         'lockstep_duration_s': s.lock_s,
+                         'background_load_processes': s.load_n,
+                         'idle_spin_processes': s.spin_n, 'burst_load_shares': s.shares,
+                         'thread_priority_default_run': s.priority, 'mode': 'lyapunov',
                          'scenario_realtime': 'ramp', 'scenario_lockstep': 'step',
-                         'recorder': True, 'echo': echo, 'loadavg_1min_at_end': _load()}}
-
-
-def _cell(value):
-    return f'{value:.4g}' if isinstance(value, float) else str(value)
-
-
-def markdown(res):
-    """Return the benchmark's figures as Markdown (for docs/benchmarks.md)."""
-    m = res['machine']
-    lines = [f"Machine: {m['nproc']} CPUs, {m['cpu']}, Python {m['python']}, load average "
-             f"{m['loadavg_1min_at_start']} at start, "
-             f"{res['settings']['loadavg_1min_at_end']} at end.", '']
-    graph = sorted((k for k in res['runs'] if k.startswith('realtime')),
-                   key=lambda k: k != 'realtime_default')   # the gated run first
-    lines += ['| figure | ' + ' | '.join(graph) + ' | unit |',
-              '|---' * (len(graph) + 2) + '|']
-    keys = list(res['runs']['realtime_default'])
-    for key in keys:
-        cells = ' | '.join(_cell(res['runs'][g].get(key, '')) for g in graph)
-        lines.append(f'| {key} | {cells} | {_unit(key)} |')
-    for name in ('pair', 'pair_after', 'pair_fifo', 'pair_fifo_after', 'pair_callback',
-                 'pair_callback_after', 'pair_loaded', 'pair_fifo_idle_spin', 'lockstep'):
-        if name in res['runs']:
-            items = res['runs'][name].items()
-            lines += ['', f'{name}: ' + ', '.join(f'{k} {_cell(v)}' for k, v in items)]
-    lines += ['', '| ratio | ' + ' | '.join(res['ratios']) + ' | target |',
-              '|---' * (len(res['ratios']) + 2) + '|']
-    for key, target in RATIO_TARGETS.items():
-        cells = ' | '.join(_cell(r[key]) for r in res['ratios'].values())
-        lines.append(f'| {key} | {cells} | <= {target} |')
-    lines += ['', '| target | value | bound | met |', '|---|---|---|---|']
-    for key, t in res['targets'].items():
-        rel = '>=' if t['sense'] == 'min' else '<='
-        lines.append(f"| {key} | {_cell(t['value'])} {t['unit']} | {rel} {t['target']} | "
-                     f"{'yes' if t['met'] else 'no'} |")
-    lines += ['', f"Settings: {res['settings']}"]
-    return '\n'.join(lines) + '\n'
-
-
-_UNITS = {'fresh_share': '%', 'fresh_by_deadline_share': '%', 'bag_fresh_share': '%',
-          'bag_fresh_share_strict': '%',
-          'wall_s': 's', 'sim_s': 's', 'loadavg_1min': '',
-          'cpu_steal_share': '% of CPU time'}
-
-
-def _unit(key):
-    if key in _UNITS:
-        return _UNITS[key]
-    if key.startswith('cpu_per_sim_s'):
-        return 'CPU s / sim s'
-    if key.startswith('cpu_'):
-        return '% of one core'
-    if key.startswith('controller_compute'):
-        return 'us'
-    if key.endswith(('_p50', '_p99', '_max')):
-        return 'ms'
-    return ''
-
-
-def main(argv=None):
-    """``python -m puma_fuzzy_ctc.benchmarks.loop``: print (and optionally write) figures."""
-    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
-    parser.add_argument('--duration', type=float, default=30.0,
-                        help='each realtime run, simulated s (default 30)')
-    parser.add_argument('--pair-duration', type=float, default=10.0,
-                        help='the bare pair, s (default 10)')
-    parser.add_argument('--lockstep-duration', type=float, default=5.0,
-                        help='the lockstep run, simulated s (default 5)')
-    parser.add_argument('--load', type=int, default=0,
-                        help='also run with this many busy-looping processes (default 0)')
-    parser.add_argument('--idle-spin', type=int, default=0,
-                        help='also run the default run and the FIFO pair with this many '
-                             'SCHED_IDLE busy loops (default 0)')
-    parser.add_argument('--priority', type=int, default=50,
-                        help="thread_priority of the default run (default 50, the nodes')")
-    parser.add_argument('--echo', action='store_true',
-                        help='run the echo node beside the controller (the plant then has a '
-                             'reader and a subscription more)')
-    parser.add_argument('--out', default='', help='write the Markdown tables here')
-    parser.add_argument('--json', default='', help='write every figure as JSON here')
-    args = parser.parse_args(argv)
-    for flag, value in (('--load', args.load), ('--idle-spin', args.idle_spin)):
-        if not 0 <= value <= 64:
-            parser.error(f'{flag} must be within 0..64 processes; got {value}')
-    if not 0 <= args.priority <= 99:
-        parser.error(f'--priority must be within 0..99 (SCHED_FIFO); got {args.priority}')
-    from puma_fuzzy_ctc.cli.bench import check_output_file
-    from puma_fuzzy_ctc.errors import UserError
-    for flag, path in (('--out', args.out), ('--json', args.json)):
-        if path:
-            try:  # before the runs, not after them
-                check_output_file(path, flag)
-            except UserError as exc:
-                parser.error(str(exc))
-    res = run(args)
-    text = markdown(res)
-    print(text)
-    if args.out:
-        Path(args.out).write_text(text)
-    if args.json:
-        import json
-        Path(args.json).write_text(json.dumps(res, indent=1, default=str))
-    return 0
+                         'recorder': True, 'echo': s.echo, 'loadavg_1min_at_end': _load(),
+                         'foxglove_view_port': _FOXGLOVE_PORT[0]}}
 
 
 if __name__ == '__main__':

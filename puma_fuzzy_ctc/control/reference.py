@@ -19,11 +19,11 @@ import numpy as np
 import yaml
 
 from puma_fuzzy_ctc.resources import config_path
-from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.errors import UserError, yaml_problem
 from puma_fuzzy_ctc.model.arrays import joint_vector
 
-__all__ = ['Reference', 'step', 'ramp', 'Scenario', 'load_scenario', 'scenario_names',
-           'SCENARIO_KINDS']
+__all__ = ['Reference', 'step', 'ramp', 'anchored', 'Scenario', 'load_scenario',
+           'scenario_names', 'SCENARIO_KINDS']
 
 SCENARIO_KINDS = ('step', 'ramp')
 _ZERO3 = (0.0, 0.0, 0.0)
@@ -49,13 +49,6 @@ def _number(name, spec, key, default):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise UserError(f'scenario {name!r}: {key} must be a number; got {value!r}')
     return float(value)
-
-
-def _yaml_problem(exc):
-    """One line from a PyYAML error: its problem and, when known, the line and column."""
-    mark = getattr(exc, 'problem_mark', None)
-    where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
-    return f'{where}: {getattr(exc, "problem", None) or "parse error"}'
 
 
 class Reference:
@@ -172,6 +165,35 @@ def ramp(start, rate, t_start=0.0, t_end=1.0):
     return Reference([t_start, t_end], [start, end])
 
 
+def anchored(reference, q_measured):
+    """
+    Return ``reference`` started from the measured pose when its first knot is after t = 0.
+
+    joint_trajectory_controller's convention: a trajectory whose first point has
+    ``time_from_start`` > 0 starts from the current state, interpolated to that point. Here
+    the knot ``(0, q_measured)`` is put before the first one, so the reference moves
+    linearly from where the arm is to the first point; a reference starting at t = 0 is
+    returned as it is (it says where the arm must be from the start).
+
+    Parameters
+    ----------
+    reference : Reference
+        The trajectory as received.
+    q_measured : array_like, shape (3,)
+        The state's positions when the trajectory is taken up, rad (model angles).
+
+    Returns
+    -------
+    Reference
+
+    """
+    if reference.times[0] <= 0.0:
+        return reference
+    q = _vec3('measured position', q_measured)
+    return Reference(np.concatenate([[0.0], reference.times]),
+                     np.vstack([q, reference.positions]))
+
+
 @dataclass(frozen=True)
 class Scenario:
     """
@@ -242,8 +264,7 @@ def _scenario_file(path=None):
     except OSError as exc:
         raise UserError(f'cannot read scenario file {str(path)!r}: {exc.strerror}') from None
     except yaml.YAMLError as exc:
-        raise UserError(f'scenario file {str(path)!r} is not valid YAML'
-                        f'{_yaml_problem(exc)}') from None
+        raise UserError(yaml_problem(f'scenario file {str(path)!r}', exc)) from None
     if not isinstance(data, dict) or not isinstance(data.get('scenarios'), dict):
         raise UserError(f'scenario file {str(path)!r} needs a "scenarios" mapping')
     # YAML reads ``1:`` as an int key: scenarios are named by text (as on the command line).

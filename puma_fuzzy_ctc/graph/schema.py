@@ -21,7 +21,7 @@ import yaml
 from puma_fuzzy_ctc.control.laws import MODES, TORQUE_LIMITS, Gains, default_gains
 from puma_fuzzy_ctc.control.reference import Scenario, load_scenario
 from puma_fuzzy_ctc.control.rules import load_rule_table
-from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.errors import UserError, yaml_problem
 from puma_fuzzy_ctc.graph.param_spec import ParamSpec, SchemaConfig, check_joints, check_ros_name
 from puma_fuzzy_ctc.model.limits import POSITION_LIMITS
 from puma_fuzzy_ctc.simulation.drive import DEFAULT_SUBSTEPS, HOLD_KD, HOLD_KP
@@ -320,8 +320,7 @@ def _gains_file_modes(path):
         raise UserError(f'parameter \'gains_file\': cannot read {path!r}: '
                         f'{exc.strerror}') from None
     except yaml.YAMLError as exc:
-        raise UserError(f'parameter \'gains_file\': {path!r} is not valid YAML: '
-                        f'{exc}') from None
+        raise UserError(yaml_problem(f'parameter \'gains_file\': {path!r}', exc)) from None
     table = data.get('gains') if isinstance(data, dict) else None
     if not isinstance(table, dict):
         raise UserError(f'parameter \'gains_file\': {path!r} needs a "gains" mapping of '
@@ -353,6 +352,10 @@ class ReferenceConfig(SchemaConfig):
     rate: tuple = (0.5, -0.5, 0.5)
     t_start: float = 0.0
     t_end: float = 2.0
+    approach: bool = False
+    approach_acceleration: float = 1.0
+    joint_offsets: tuple = (0.0, 0.0, 0.0)
+    joint_signs: tuple = (1.0, 1.0, 1.0)
     executor: str = 'events'
 
     PARAMETERS: ClassVar[tuple] = (
@@ -372,6 +375,10 @@ class ReferenceConfig(SchemaConfig):
                   high=100.0, read_only=True),
         ParamSpec('t_start', 0.0, 'ramp start, s', low=0.0, high=1e6, read_only=True),
         ParamSpec('t_end', 2.0, 'ramp end, s', low=0.0, high=1e6, read_only=True),
+        ParamSpec('approach', False, 'from the first joint_states to the scenario target '
+                  '(control/approach.py)', read_only=True),
+        ParamSpec('approach_acceleration', 1.0, 'rad/s^2', low=0.01, high=100.0, read_only=True),
+        ControllerConfig.spec('joint_offsets'), ControllerConfig.spec('joint_signs'),
         _EXECUTOR,
     )
 
