@@ -24,7 +24,7 @@ IDS = [str(p.relative_to(PACKAGE)) for p in MODULES]
 #: as soon as its file complies (a strict xfail that passes fails the run).
 KNOWN_LONG_FUNCTIONS = {
     'benchmarks/analyze.py': 'write_bag', 'benchmarks/bare_pair.py': '_publisher',
-    'benchmarks/core.py': 'run', 'cli/tune.py': '_run',
+    'benchmarks/core.py': 'run',
 }
 KNOWN_LONG_MODULES = {'bags/cdr.py', 'nodes/plant.py', 'simulation/drive.py'}
 
