@@ -11,7 +11,7 @@ from puma_fuzzy_ctc.graph.processes import check_output_file
 __all__ = ['add_parser', 'SUITES']
 
 #: benchmark suite -> module under puma_fuzzy_ctc.benchmarks exposing run(args) -> dict
-SUITES = ('core', 'loop', 'tune', 'analyze', 'soak', 'safety')
+SUITES = ('core', 'loop', 'tune', 'analyze', 'soak', 'safety', 'cluster')
 
 
 def add_parser(sub):

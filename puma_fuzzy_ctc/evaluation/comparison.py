@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from puma_fuzzy_ctc.control import MODES, TORQUE_LIMITS, default_gains, load_gains
+from puma_fuzzy_ctc.control.gains import gains_file_modes
+from puma_fuzzy_ctc.control.modes import FUZZY_MODES, LAWS
 from puma_fuzzy_ctc.control.rules import load_rule_table
 from puma_fuzzy_ctc.evaluation.metrics import tracking_metrics
 from puma_fuzzy_ctc.model.params import load_parameter_set
@@ -40,15 +42,19 @@ class ComparisonConfig:
     substeps: int = DEFAULT_SUBSTEPS
     torque_limits: tuple = TORQUE_LIMITS
     scenario_file: str = ''
-    rules_file: str = ''    # replaces the table of the fuzzy modes
+    rules_file: str = ''    # replaces the table of the fuzzy mode `rules_mode` only
+    rules_mode: str = 'lyapunov'   # the mode a rules_file is for
     model_free: bool = False
     slope_match: str = 'axis'   # where the fuzzy defaults' Ku matches pd (control/gains.py)
     engine: str = 'closed_form'     # the plant's engine (simulation/stepper.py ENGINES)
 
     def validate(self):
         for mode in self.modes:
-            if mode not in MODES:
-                raise UserError(f'unknown mode {mode!r}; choose from {", ".join(MODES)}')
+            if mode not in LAWS:
+                raise UserError(f'unknown mode {mode!r}; choose from {", ".join(LAWS)}')
+        if self.rules_mode not in FUZZY_MODES:
+            raise UserError(f'a rule file is for one of the fuzzy modes '
+                            f'{", ".join(FUZZY_MODES)}; got --rules-mode {self.rules_mode!r}')
         if not self.modes or not self.scenarios:
             raise UserError('give at least one mode and one scenario')
         if self.monte_carlo < 0 or self.monte_carlo > 100000:
@@ -72,16 +78,14 @@ class ComparisonResult:
     scenarios: dict = field(default_factory=dict)
 
 
-def _gains_for(config):
+def _gains_for(config, rules):
+    """Gains from the file where it has the mode; else defaults (Ku from the custom table)."""
+    have = gains_file_modes(config.gains_file) if config.gains_file else ()
     gains = {}
     for mode in config.modes:
-        gains[mode] = default_gains(mode, config.slope_match)
-        if config.gains_file:
-            try:
-                gains[mode] = load_gains(config.gains_file, mode)
-            except ValueError as exc:
-                if 'has no gains for mode' not in str(exc):
-                    raise
+        table = rules if mode == config.rules_mode else None
+        gains[mode] = (load_gains(config.gains_file, mode) if mode in have else
+                       default_gains(mode, config.slope_match, table))
     return gains
 
 
@@ -93,7 +97,7 @@ def _step_metrics(scn, res):
                             start=start, target=target)
 
 
-def run_comparison(config, progress=None):
+def run_comparison(config, progress=None, cluster=None):
     """
     Run the comparison described by ``config``.
 
@@ -103,17 +107,22 @@ def run_comparison(config, progress=None):
         Every setting of the run.
     progress : callable, optional
         Called with a short text before each simulation batch.
+    cluster : evaluation.cluster.Cluster, optional
+        Where the Monte Carlo draws run, in chunks (default in process; the numbers are
+        bit-identical either way).
 
     Returns
     -------
     ComparisonResult
 
     """
+    from puma_fuzzy_ctc.evaluation.cluster import Cluster
     config.validate()
+    cluster = cluster or Cluster()
     pset = load_parameter_set(config.parameter_set)
     draw = pset.sample(config.draw_seed)
-    gains = _gains_for(config)
     rules = load_rule_table(config.rules_file) if config.rules_file else None
+    gains = _gains_for(config, rules)
     result = ComparisonResult(config, gains, draw, pset.values.copy())
     plants = np.stack([pset.values, draw])  # batch axis: nominal, uncertain
     for name in config.scenarios:
@@ -123,7 +132,8 @@ def run_comparison(config, progress=None):
         for mode in config.modes:
             if progress:
                 progress(f'{name} {mode}')
-            law = {'rules': rules, 'model_free': config.model_free, 'engine': config.engine}
+            law = {'rules': rules if mode == config.rules_mode else None,
+                   'model_free': config.model_free, 'engine': config.engine}
             res = simulate(scn, mode, gains=gains[mode], plant=plants, model=pset.values,
                            torque_limits=config.torque_limits, dt=config.dt,
                            substeps=config.substeps, **law)
@@ -134,16 +144,32 @@ def run_comparison(config, progress=None):
             if config.monte_carlo:
                 if progress:
                     progress(f'{name} {mode} monte carlo x{config.monte_carlo}')
-                draws = pset.sample(config.monte_carlo_seed, config.monte_carlo)
-                mc = simulate(scn, mode, gains=gains[mode], plant=draws, model=pset.values,
-                              torque_limits=config.torque_limits, dt=config.dt,
-                              substeps=config.substeps, **law)
-                mm = _step_metrics(scn, mc)
-                stats = {k: {'mean': np.mean(v, axis=0), 'p95': np.percentile(v, 95, axis=0)}
-                         for k, v in mm.items()}
-                stats['diverged'] = int(mc.diverged.sum())
-                result.monte_carlo[name, mode] = stats
+                result.monte_carlo[name, mode] = _monte_carlo(config, scn, mode, gains[mode],
+                                                              pset, law, cluster)
     return result
+
+
+def _mc_task(task):
+    """Worker task: the step metrics and divergences of one chunk of Monte Carlo draws."""
+    config, scn, mode, gains, plants, model, law = task
+    mc = simulate(scn, mode, gains=gains, plant=plants, model=model,
+                  torque_limits=config.torque_limits, dt=config.dt, substeps=config.substeps,
+                  **law)
+    return _step_metrics(scn, mc), mc.diverged
+
+
+def _monte_carlo(config, scn, mode, gains, pset, law, cluster):
+    """Mean and 95th percentile of every metric over the draws (chunks on the cluster)."""
+    from puma_fuzzy_ctc.evaluation.cluster import chunks
+    draws = pset.sample(config.monte_carlo_seed, config.monte_carlo)
+    parts = chunks(draws.shape[0], cluster.size)
+    out = cluster.map(_mc_task, [(config, scn, mode, gains, draws[sl], pset.values, law)
+                                 for sl in parts])
+    mm = {k: np.concatenate([m[k] for m, _ in out]) for k in out[0][0]}
+    stats = {k: {'mean': np.mean(v, axis=0), 'p95': np.percentile(v, 95, axis=0)}
+             for k, v in mm.items()}
+    stats['diverged'] = int(sum(int(d.sum()) for _, d in out))
+    return stats
 
 
 def _select(res, index):
@@ -151,7 +177,8 @@ def _select(res, index):
     from puma_fuzzy_ctc.simulation.simulate import SimResult
     return SimResult(res.t, res.q[index], res.qd[index], res.tau[index], res.q_ref,
                      res.qd_ref, res.qdd_ref, res.diverged[index], res.diverged_at[index],
-                     res.torque_limits, dict(res.settings))
+                     res.torque_limits, dict(res.settings),
+                     {name: np.asarray(v)[index] for name, v in res.events.items()})
 
 
 def result_to_json(result):
@@ -172,6 +199,7 @@ def result_to_json(result):
             'gains': {m: g.to_dict() for m, g in result.gains.items()},
             'gains_file': cfg.gains_file or None,
             'rules_file': cfg.rules_file or None,
+            'rules_mode': cfg.rules_mode if cfg.rules_file else None,
             'rules': {m: result.runs[next(iter(result.scenarios)), 'nominal', m]
                       .settings.get('rules') for m in cfg.modes if m != 'pd'},
             'model_free': cfg.model_free,

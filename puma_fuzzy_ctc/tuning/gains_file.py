@@ -8,9 +8,10 @@ budget, settings, cost history, the command's arguments) records how the gains w
 
 from pathlib import Path
 
+from puma_fuzzy_ctc.control.gains import gains_file_modes
 from puma_fuzzy_ctc.errors import UserError
 
-__all__ = ['result_to_yaml_dict', 'write_gains_yaml']
+__all__ = ['result_to_yaml_dict', 'write_gains_yaml', 'gains_file_modes']
 
 
 def result_to_yaml_dict(result, default_cost=None, command=None):

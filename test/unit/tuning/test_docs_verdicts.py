@@ -1,0 +1,118 @@
+"""
+Every ranking sentence of the docs against the study JSON it quotes (issue 22, item 1).
+
+docs/paper_reading.md lists verdict lines ```table2 <scenario> <case> link <j>`: ...``; each
+must equal the sentence `evaluation.paired.ranking_text` writes from the verdicts of the JSON
+file, and those verdicts must follow from the JSON's own per-seed values by the paired test
+they name. docs/tuning.md's table of paired verdicts must match `tuning.study.paired_test`
+on docs/tuning_study.json.
+"""
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from puma_fuzzy_ctc.evaluation.paired import paired_verdict, ranking_text
+from puma_fuzzy_ctc.tuning.study import paired_test
+
+DOCS = Path(__file__).resolve().parents[3] / 'docs'
+SOURCES = {'table2': DOCS / 'paper_study' / 'verdicts' / 'table2_paired_t.json',
+           'lyapunov-tables': DOCS / 'paper_study' / 'verdicts' /
+           'lyapunov_tables_paired_t.json'}
+LINE = re.compile(r'^- `(table2|lyapunov-tables) (\w+) (\w+) link (\d)`: (.+)$')
+
+
+def _doc_lines():
+    text = (DOCS / 'paper_reading.md').read_text()
+    return [m.groups() for m in map(LINE.match, text.splitlines()) if m]
+
+
+def test_the_docs_quote_verdict_lines():
+    kinds = {k for k, *_ in _doc_lines()}
+    assert kinds == set(SOURCES)
+    assert sum(k == 'table2' for k, *_ in _doc_lines()) == 12   # 2 scenarios x 2 cases x 3
+
+
+@pytest.mark.parametrize('line', _doc_lines(), ids=lambda g: ' '.join(g[:4]))
+def test_each_docs_verdict_line_is_the_json_sentence(line):
+    kind, scenario, case, link, sentence = line
+    data = json.loads(SOURCES[kind].read_text())
+    verdicts = data['verdicts'][scenario][case][int(link) - 1]
+    assert sentence == ranking_text(verdicts)
+    per_seed = ({m: e['per_seed'] for m, e in data['modes'].items()} if 'modes' in data else
+                {n: e['tuned']['per_seed'] for n, e in data['tables'].items()})
+    for v in verdicts:
+        # the values are the per-seed errors of that link, in the seed order of the study
+        for key, name in (('values_a', v['a']), ('values_b', v['b'])):
+            assert v[key] == [r[scenario][case][int(link) - 1] for r in per_seed[name]]
+        again = paired_verdict(v['a'], v['b'], v['values_a'], v['values_b'], v['test'],
+                               v['alpha'])
+        assert again == v
+
+
+NAMES = {'fuzzy game': 'fuzzy', 'MAX game': 'max', 'MAX': 'max', 'DE': 'de'}
+ROW = re.compile(r'^\| (pd|flc|lyapunov) \| (fuzzy game|MAX game|MAX) vs (DE|fuzzy game) \|'
+                 r'.*\| \**([a-zA-Z ]+?)\** \|$')
+
+
+def test_tuning_md_paired_table_matches_the_study_json():
+    data = json.loads((DOCS / 'tuning_study.json').read_text())
+    rows = [m.groups() for m in map(ROW.match, (DOCS / 'tuning.md').read_text().splitlines())
+            if m]
+    assert len(rows) == 9
+    for mode, var, ref, verdict in rows:
+        runs = data['runs'][mode]
+        v, r = NAMES[var], NAMES.get(ref, 'fuzzy')
+        ref_cost = {e['seed']: e['cost'] for e in runs[r]}
+        pairs = [(e['cost'], ref_cost[e['seed']]) for e in runs[v]]
+        got = paired_test(*zip(*pairs), names=(var, ref))['verdict']
+        assert verdict.strip() == got.replace('variant', var), (mode, var, ref)
+
+
+# The held-out sentences of docs/paper_reading.md: (case, link, lower, higher, p as quoted)
+HELDOUT_CLAIMS = [
+    ('sinusoid 0.5 rad 0.5 Hz', 1, 'flc', 'pd', '0.031'),
+    ('sinusoid 0.5 rad 0.5 Hz', 2, 'flc', 'pd', '0.028'),
+    ('sinusoid 0.5 rad 0.5 Hz', 3, 'flc', 'pd', '0.0005'),
+    ('sinusoid 0.5 rad 0.5 Hz', 3, 'lyapunov', 'pd', '0.029'),
+    ('step 0.5 rad', 1, 'lyapunov', 'pd', '0.037'),
+    ('step 1.5 rad', 3, 'pd', 'lyapunov', '0.04'),
+    ('step 1 rad, plant +30 %', 1, 'pd', 'lyapunov', '0.011'),
+    ('step 1 rad, plant +30 %', 2, 'flc', 'pd', '0.011'),
+    ('step 1 rad, plant -30 %', 2, 'flc', 'pd', '0.018'),
+]
+
+
+def test_heldout_sentences_match_the_json():
+    data = json.loads((DOCS / 'paper_study' / 'heldout' / 'heldout.json').read_text())
+    text = (DOCS / 'paper_reading.md').read_text()
+    text = text[text.index('## Issue 22'):]
+    for case, link, low, high, p in HELDOUT_CLAIMS:
+        assert p in text
+        (v,) = [v for v in data['verdicts'][case][link - 1] if {v['a'], v['b']} == {low, high}]
+        assert v['verdict'] == ('<' if v['a'] == low else '>'), (case, link)
+        assert f"{v['p_value']:.2g}" == f'{float(p):.2g}', (case, link)
+    # "No case makes Lyapunov FLCTC lowest on every link"
+    for case, links in data['verdicts'].items():
+        lowest = [all(v['verdict'] == ('<' if v['a'] == 'lyapunov' else '>')
+                      for v in pairs if 'lyapunov' in (v['a'], v['b'])) for pairs in links]
+        assert not all(lowest), case
+
+
+def test_open_box_sentences_match_the_json():
+    # docs/tuning.md "Open boxes": no gain of the last round at a bound; the only verdicts
+    # that are not ties are pd < lyapunov on step link 1, nominal and uncertain
+    data = json.loads((DOCS / 'paper_study_open' / 'table2.json').read_text())
+    for mode, entry in data['modes'].items():
+        assert not entry['boxes'][-1]['any_at_bound'], mode
+        assert not any(f for g in entry['gains'].values() for fl in g['at_bound'].values()
+                       for f in fl), mode
+    found = {(sc, case, j + 1, v['a'], v['verdict'], v['b'])
+             for sc, cases in data['verdicts'].items() for case, links in cases.items()
+             for j, pairs in enumerate(links) for v in pairs if v['verdict'] != '~'}
+    assert found == {('step', 'nominal', 1, 'pd', '<', 'lyapunov'),
+                     ('step', 'uncertain', 1, 'pd', '<', 'lyapunov')}
+    assert sum(len(p) for c in data['verdicts'].values() for links in c.values()
+               for p in links) == 72
