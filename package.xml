@@ -44,7 +44,9 @@
        engine: mujoco); requirements-core.txt installs it with pip. foxglove (the Foxglove
        SDK) is imported only by the live view (nodes/foxglove_view.py), and websockets only
        by the live view's benchmark client (benchmarks/viewer_client.py);
-       requirements-core.txt installs both with pip. -->
+       requirements-core.txt installs both with pip. dask's distributed is imported only
+       for studies on a cluster (evaluation/cluster.py, with the scheduler or workers options); pip
+       installs it from requirements-core.txt. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>

@@ -13,15 +13,13 @@ start-up.
 """
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import ClassVar
-
-import yaml
 
 from puma_fuzzy_ctc.control.laws import MODES, TORQUE_LIMITS, Gains, default_gains
 from puma_fuzzy_ctc.control.reference import Scenario, load_scenario
 from puma_fuzzy_ctc.control.rules import load_rule_table
-from puma_fuzzy_ctc.errors import UserError, yaml_problem
+from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.graph.gain_params import gain_specs, gains_file_gains
 from puma_fuzzy_ctc.graph.param_spec import ParamSpec, SchemaConfig, check_joints, check_ros_name
 from puma_fuzzy_ctc.model.limits import POSITION_LIMITS
 from puma_fuzzy_ctc.simulation.drive import DEFAULT_SUBSTEPS, HOLD_KD, HOLD_KP
@@ -190,22 +188,6 @@ class PlantConfig(SchemaConfig):
                                 f'[{lo[j]}, {hi[j]}]')
 
 
-def _gain_specs(mode):
-    g = default_gains(mode)
-    unit = 'N m per unit of v' if mode == 'pd' else 'scaling factor'
-    out = []
-    for name, value, what in (('kp', g.kp, 'proportional gain' if mode == 'pd'
-                               else 'error input scaling'),
-                              ('kd', g.kd, 'derivative gain' if mode == 'pd'
-                               else 'error-rate input scaling'),
-                              ('ku', g.ku, 'unused in pd' if mode == 'pd'
-                               else 'output scaling')):
-        out.append(ParamSpec(f'gains.{mode}.{name}', tuple(value),
-                             f'{mode}: {what} per joint ({unit})', length=3, low=1e-9,
-                             high=1e6))
-    return out
-
-
 @dataclass(frozen=True)
 class ControllerConfig(SchemaConfig):
     """
@@ -263,7 +245,7 @@ class ControllerConfig(SchemaConfig):
                   length=3, low=1e-6, high=1e4),
         ParamSpec('model', 'armstrong1986', 'the controller\'s nominal model: a parameter '
                   'set name or YAML path', read_only=True),
-        *_gain_specs('pd'), *_gain_specs('flc'), *_gain_specs('lyapunov'),
+        *gain_specs('pd'), *gain_specs('flc'), *gain_specs('lyapunov'),
         ParamSpec('diagnostics_rate_hz', 1.0, 'rate of the controller\'s /diagnostics (compute '
                   'time per tick), Hz', low=0.1, high=100.0, read_only=True),
         ParamSpec('state_timeout', 0.1, 'watchdog, s of wall time: without a valid '
@@ -310,33 +292,11 @@ class ControllerConfig(SchemaConfig):
 
     def gains_for(self, mode):
         """Return the `Gains` of ``mode``: from ``gains_file`` if it has the mode, else params."""
-        from_file = _gains_file_modes(self.gains_file)
+        from_file = gains_file_gains(self.gains_file)
         if mode in from_file:
             return from_file[mode]
         return Gains(getattr(self, f'gains_{mode}_kp'), getattr(self, f'gains_{mode}_kd'),
                      getattr(self, f'gains_{mode}_ku'))
-
-
-def _gains_file_modes(path):
-    """``{mode: Gains}`` held by gains file ``path`` ('' gives {})."""
-    if not path:
-        return {}
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except OSError as exc:
-        raise UserError(f'parameter \'gains_file\': cannot read {path!r}: '
-                        f'{exc.strerror}') from None
-    except yaml.YAMLError as exc:
-        raise UserError(yaml_problem(f'parameter \'gains_file\': {path!r}', exc)) from None
-    table = data.get('gains') if isinstance(data, dict) else None
-    if not isinstance(table, dict):
-        raise UserError(f'parameter \'gains_file\': {path!r} needs a "gains" mapping of '
-                        f'modes ({", ".join(MODES)}) to kp, kd, ku')
-    unknown = sorted(set(table) - set(MODES))
-    if unknown:
-        raise UserError(f'parameter \'gains_file\': {path!r} has unknown modes {unknown}; '
-                        f'valid modes: {", ".join(MODES)}')
-    return {m: Gains.from_dict(g, where=f'{path}: gains.{m}') for m, g in table.items()}
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,8 @@ PYTHON_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'numba': 'pyt
                'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
                'tqdm': 'python3-tqdm', 'rosbags': 'python3-rosbags-pip'}
 #: Imported only on a path that needs them, inside the function (documented in package.xml).
-OPTIONAL = {'zstandard', 'lz4', 'skfuzzy', 'mujoco', 'foxglove', 'websockets'}
+OPTIONAL = {'zstandard', 'lz4', 'skfuzzy', 'mujoco', 'foxglove', 'websockets',
+            'distributed'}
 #: Run by the hardware launch file or named by the URDF, not imported.
 RUN_ONLY = {'controller_manager', 'robot_state_publisher', 'joint_state_broadcaster',
             'effort_controllers', 'hardware_interface'}

@@ -26,7 +26,7 @@ KNOWN_LONG_FUNCTIONS = {
     'benchmarks/analyze.py': 'write_bag', 'benchmarks/bare_pair.py': '_publisher',
     'benchmarks/core.py': 'run',
 }
-KNOWN_LONG_MODULES = {'graph/schema.py'}   # 406 after the engine (mujoco) and loopcore parameters
+KNOWN_LONG_MODULES = set()
 
 
 def _cases(known):

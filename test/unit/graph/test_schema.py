@@ -7,6 +7,7 @@ import sys
 import pytest
 import yaml
 
+from puma_fuzzy_ctc.control.gains import load_gains
 from puma_fuzzy_ctc.control.laws import MODES, default_gains
 from puma_fuzzy_ctc.graph.schema import ControllerConfig, ParamSpec, PlantConfig, ReferenceConfig
 from puma_fuzzy_ctc.wire import parse_stamp_tag, stamp_tag
@@ -123,9 +124,20 @@ def test_gains_file_overrides_its_modes(tmp_path):
     assert cfg.gains_for('flc') == default_gains('flc')
 
 
+def test_a_flat_gains_file_applies_to_every_mode_as_load_gains_reads_it(tmp_path):
+    # issue 23: load_gains (compare --gains) took a flat kp/kd/ku file, the node refused it
+    path = tmp_path / 'flat.yaml'
+    path.write_text(yaml.safe_dump({'kp': [1.0, 2.0, 3.0], 'kd': [4.0, 5.0, 6.0],
+                                    'ku': [7.0, 8.0, 9.0]}))
+    cfg = ControllerConfig.from_parameters({'gains_file': str(path)})
+    for mode in MODES:
+        assert cfg.gains_for(mode) == load_gains(path, mode)
+        assert cfg.gains_for(mode).ku == (7.0, 8.0, 9.0)
+
+
 @pytest.mark.parametrize('text, match', [
     ('gains: {sliding: {kp: 1, kd: 1}}', 'unknown modes'),
-    ('kp: [1, 2, 3]', 'needs a "gains" mapping'),
+    ('kp: [1, 2]', 'gains_file'),
     ('gains: {pd: {kp: [1, 2]}}', 'missing'),
     (': : :', 'not valid YAML'),
 ])
