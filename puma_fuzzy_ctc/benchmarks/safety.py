@@ -13,8 +13,8 @@ controller pd, a reference holding the arm):
   the loop must close again (fresh steps) before the next cycle.
 - **state timeout -> stale hold** (the controller): the plant is stopped until the
   controller reports a new stale event, and the latency is the age of the last good state
-  then, in the controller's own clock, less ``state_timeout`` (``stale_onset_age_ms``);
-  reported only by controllers that publish that figure.
+  when it sent the hold, in the controller's own clock, less ``state_timeout``
+  (``stale_hold_after_ms``; the controller checks every 5 ms).
 
 Each latency is given as median, p99 and max over the cycles, with the steal share of the
 window (``/proc/stat``) and the settings; ``--burst-load`` style loads are made with
@@ -91,8 +91,8 @@ def _cycles(graph, cycles):
         brake.append(float(fig['hold_onset_age_ms']) - 1e3 * _COMMAND_TIMEOUT)
         _closed_again(graph)
         fig = _stopped(graph, 'plant', CONTROLLER_STATUS, 'stale_events')
-        if 'stale_onset_age_ms' in fig:
-            stale.append(float(fig['stale_onset_age_ms']) - 1e3 * _STATE_TIMEOUT)
+        if 'stale_hold_after_ms' in fig:
+            stale.append(float(fig['stale_hold_after_ms']) - 1e3 * _STATE_TIMEOUT)
         _closed_again(graph)
     return brake, stale
 
