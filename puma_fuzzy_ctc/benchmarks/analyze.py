@@ -36,9 +36,51 @@ print(json.dumps({"import_s": t1 - t0, "read_s": t2 - t1, "analyze_s": t3 - t2,
 '''
 
 
+def _stamp(m, ns):
+    return m['builtin_interfaces/msg/Time'](sec=ns // 10**9, nanosec=ns % 10**9)
+
+
+def _trajectory(ts, scn, names, t0):
+    """Return the scenario's reference as a serialized JointTrajectory stamped ``t0``."""
+    import numpy as np
+    m = ts.types
+    pts = [m['trajectory_msgs/msg/JointTrajectoryPoint'](
+        positions=np.array(p), velocities=np.zeros(0), accelerations=np.zeros(0),
+        effort=np.zeros(0),
+        time_from_start=m['builtin_interfaces/msg/Duration'](sec=int(t), nanosec=0))
+        for t, p in zip(scn.reference.times, scn.reference.positions)]
+    traj = m['trajectory_msgs/msg/JointTrajectory'](
+        header=m['std_msgs/msg/Header'](stamp=_stamp(m, t0), frame_id=''), joint_names=names,
+        points=pts)
+    return bytes(ts.serialize_cdr(traj, 'trajectory_msgs/msg/JointTrajectory'))
+
+
+def _write_step(w, ts, conns, res, k, ns, names):
+    """One 1 ms step of the bag: the state, its command, /clock, every 100th diagnostics."""
+    m = ts.types
+    c_js, c_cmd, c_clock, c_diag = conns
+    js = m['sensor_msgs/msg/JointState'](
+        header=m['std_msgs/msg/Header'](stamp=_stamp(m, ns), frame_id=''), name=names,
+        position=res.q[k], velocity=res.qd[k], effort=res.tau[k])
+    w.write(c_js, ns + 50_000, bytes(ts.serialize_cdr(js, 'sensor_msgs/msg/JointState')))
+    dim = m['std_msgs/msg/MultiArrayDimension'](label=f'state_stamp_ns={ns}', size=3, stride=3)
+    cmd = m['std_msgs/msg/Float64MultiArray'](
+        layout=m['std_msgs/msg/MultiArrayLayout'](dim=[dim], data_offset=0), data=res.tau[k])
+    w.write(c_cmd, ns + 400_000, bytes(ts.serialize_cdr(cmd, 'std_msgs/msg/Float64MultiArray')))
+    clock = m['rosgraph_msgs/msg/Clock'](clock=_stamp(m, ns))
+    w.write(c_clock, ns, bytes(ts.serialize_cdr(clock, 'rosgraph_msgs/msg/Clock')))
+    if k % 100 == 0:
+        kv = m['diagnostic_msgs/msg/KeyValue']
+        status = m['diagnostic_msgs/msg/DiagnosticStatus'](
+            level=0, name=PLANT_STATUS, message='', hardware_id='bench',
+            values=[kv(key='cycles', value=str(k)), kv(key='overruns', value='0')])
+        diag = m['diagnostic_msgs/msg/DiagnosticArray'](
+            header=m['std_msgs/msg/Header'](stamp=_stamp(m, ns), frame_id=''), status=[status])
+        w.write(c_diag, ns, bytes(ts.serialize_cdr(diag, 'diagnostic_msgs/msg/DiagnosticArray')))
+
+
 def write_bag(path, duration=60.0):
     """Write a simulated run of ``duration`` s as a rosbag2 MCAP bag at ``path``."""
-    import numpy as np
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -46,58 +88,22 @@ def write_bag(path, duration=60.0):
     from puma_fuzzy_ctc.simulation.simulate import simulate
 
     ts = get_typestore(Stores.ROS2_JAZZY)
-    m = ts.types
     scn = load_scenario('ramp', duration=duration)
     res = simulate(scn, 'lyapunov')
     t0 = 1_800_000_000_000_000_000
     names = ['joint_1', 'joint_2', 'joint_3']
-
-    def stamp(ns):
-        return m['builtin_interfaces/msg/Time'](sec=ns // 10**9, nanosec=ns % 10**9)
-
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-        c_js = w.add_connection('/joint_states', 'sensor_msgs/msg/JointState', typestore=ts)
-        c_cmd = w.add_connection('/effort_controller/commands',
-                                 'std_msgs/msg/Float64MultiArray', typestore=ts)
-        c_clock = w.add_connection('/clock', 'rosgraph_msgs/msg/Clock', typestore=ts)
-        c_diag = w.add_connection(DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray',
-                                  typestore=ts)
+        conns = (w.add_connection('/joint_states', 'sensor_msgs/msg/JointState', typestore=ts),
+                 w.add_connection('/effort_controller/commands',
+                                  'std_msgs/msg/Float64MultiArray', typestore=ts),
+                 w.add_connection('/clock', 'rosgraph_msgs/msg/Clock', typestore=ts),
+                 w.add_connection(DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray',
+                                  typestore=ts))
         c_ref = w.add_connection('/reference/trajectory', 'trajectory_msgs/msg/JointTrajectory',
                                  typestore=ts)
-        pts = [m['trajectory_msgs/msg/JointTrajectoryPoint'](
-            positions=np.array(p), velocities=np.zeros(0), accelerations=np.zeros(0),
-            effort=np.zeros(0),
-            time_from_start=m['builtin_interfaces/msg/Duration'](sec=int(t), nanosec=0))
-            for t, p in zip(scn.reference.times, scn.reference.positions)]
-        traj = m['trajectory_msgs/msg/JointTrajectory'](
-            header=m['std_msgs/msg/Header'](stamp=stamp(t0), frame_id=''), joint_names=names,
-            points=pts)
-        w.write(c_ref, t0, bytes(ts.serialize_cdr(traj, 'trajectory_msgs/msg/JointTrajectory')))
+        w.write(c_ref, t0, _trajectory(ts, scn, names, t0))
         for k in range(res.t.size):
-            ns = t0 + k * 1_000_000
-            js = m['sensor_msgs/msg/JointState'](
-                header=m['std_msgs/msg/Header'](stamp=stamp(ns), frame_id=''), name=names,
-                position=res.q[k], velocity=res.qd[k], effort=res.tau[k])
-            w.write(c_js, ns + 50_000, bytes(ts.serialize_cdr(js, 'sensor_msgs/msg/JointState')))
-            dim = m['std_msgs/msg/MultiArrayDimension'](label=f'state_stamp_ns={ns}', size=3,
-                                                        stride=3)
-            cmd = m['std_msgs/msg/Float64MultiArray'](
-                layout=m['std_msgs/msg/MultiArrayLayout'](dim=[dim], data_offset=0),
-                data=res.tau[k])
-            w.write(c_cmd, ns + 400_000,
-                    bytes(ts.serialize_cdr(cmd, 'std_msgs/msg/Float64MultiArray')))
-            clock = m['rosgraph_msgs/msg/Clock'](clock=stamp(ns))
-            w.write(c_clock, ns, bytes(ts.serialize_cdr(clock, 'rosgraph_msgs/msg/Clock')))
-            if k % 100 == 0:
-                kv = m['diagnostic_msgs/msg/KeyValue']
-                status = m['diagnostic_msgs/msg/DiagnosticStatus'](
-                    level=0, name=PLANT_STATUS, message='', hardware_id='bench',
-                    values=[kv(key='cycles', value=str(k)), kv(key='overruns', value='0')])
-                diag = m['diagnostic_msgs/msg/DiagnosticArray'](
-                    header=m['std_msgs/msg/Header'](stamp=stamp(ns), frame_id=''),
-                    status=[status])
-                w.write(c_diag, ns, bytes(ts.serialize_cdr(
-                    diag, 'diagnostic_msgs/msg/DiagnosticArray')))
+            _write_step(w, ts, conns, res, k, t0 + k * 1_000_000, names)
     return path
 
 

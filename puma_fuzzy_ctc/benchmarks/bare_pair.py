@@ -64,6 +64,58 @@ def _spin_until(node, seconds):
     executor.remove_node(node)
 
 
+class _Ticks:
+    """
+    The publisher's 1 kHz tick and its figures: round trips, periods, fresh steps.
+
+    A fresh step, as the plant counts them: the tick is on time (at most half a period
+    after its deadline) and the answer to the last state came before it.
+    """
+
+    def __init__(self, msg, pub, replies):
+        self.msg, self.pub, self.replies = msg, pub, replies
+        self.sent, self.rtt, self.period = {}, [], []
+        self.last, self.recording, self.grid = 0, False, 0   # grid: the timer's deadlines
+        self.last_label, self.answered, self.fresh, self.steps = None, False, 0, 0
+
+    def on_answer(self, reply, received=None):
+        label = reply.layout.dim[0].label if reply.layout.dim else ''
+        sent_at = self.sent.pop(label, None)
+        if sent_at is not None and self.recording:
+            # taken: publication to DDS's receipt of the answer, as the realtime plant
+            # measures its own; callback: to the callback, as a lockstep step is timed
+            self.rtt.append((received or time.time_ns()) - sent_at)
+        return label == self.last_label
+
+    def on_callback(self, reply):
+        self.answered = self.on_answer(reply) or self.answered
+
+    def on_timer(self):
+        now = time.perf_counter_ns()
+        if self.replies is not None:
+            taken = self.replies.take()
+            answered = taken is not None and self.on_answer(taken[0],
+                                                            taken[1]['received_timestamp'])
+        else:
+            answered = self.answered
+        self.answered = False
+        if self.last and self.recording:
+            self.period.append(now - self.last)
+            self.steps += 1
+            on_time = (time.monotonic_ns() - self.grid) % 1_000_000 <= 500_000
+            if answered and on_time and now - self.last <= 1_500_000:
+                self.fresh += 1
+        self.last = now
+        stamp = time.time_ns()
+        self.msg.header.stamp.sec, self.msg.header.stamp.nanosec = divmod(stamp, _NS)
+        label = 'state_stamp_ns=' + str(stamp)
+        if len(self.sent) > 1000:
+            self.sent.clear()
+        self.sent[label] = stamp
+        self.last_label = label
+        self.pub.publish(self.msg)
+
+
 def _publisher(duration, warmup, priority=0, answers='taken'):
     from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
@@ -79,72 +131,28 @@ def _publisher(duration, warmup, priority=0, answers='taken'):
     # commands; 'callback': they come through the executor, as the lockstep plant's do
     replies = (PolledSubscription(node, Float64MultiArray, PAIR_ECHO_TOPIC, _qos())
                if answers == 'taken' else None)
-    sent = {}
-    rtt, period = [], []
-    last = [0]
-    recording = [False]
-    # the pair's fresh steps, as the plant counts them: this tick is on time (at most half
-    # a period after its deadline) and the answer to the last state came before it
-    fresh = {'last_label': None, 'answered': False, 'fresh': 0, 'steps': 0}
-    grid = [0]  # the timer's deadlines: grid + k periods (monotonic)
-
-    def on_answer(reply, received=None):
-        label = reply.layout.dim[0].label if reply.layout.dim else ''
-        sent_at = sent.pop(label, None)
-        if sent_at is not None and recording[0]:
-            # taken: publication to DDS's receipt of the answer, as the realtime plant
-            # measures its own; callback: to the callback, as a lockstep step is timed
-            rtt.append((received or time.time_ns()) - sent_at)
-        return label == fresh['last_label']
-
-    def on_callback(reply):
-        fresh['answered'] = on_answer(reply) or fresh['answered']
-
-    def on_timer():
-        now = time.perf_counter_ns()
-        if replies is not None:
-            taken = replies.take()
-            answered = taken is not None and on_answer(taken[0],
-                                                       taken[1]['received_timestamp'])
-        else:
-            answered = fresh['answered']
-        fresh['answered'] = False
-        if last[0] and recording[0]:
-            period.append(now - last[0])
-            fresh['steps'] += 1
-            on_time = (time.monotonic_ns() - grid[0]) % 1_000_000 <= 500_000
-            if answered and on_time and now - last[0] <= 1_500_000:
-                fresh['fresh'] += 1
-        last[0] = now
-        stamp = time.time_ns()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, _NS)
-        label = 'state_stamp_ns=' + str(stamp)
-        if len(sent) > 1000:
-            sent.clear()
-        sent[label] = stamp
-        fresh['last_label'] = label
-        pub.publish(msg)
-
+    ticks = _Ticks(msg, pub, replies)
     if replies is None:
-        node.create_subscription(Float64MultiArray, PAIR_ECHO_TOPIC, on_callback, _qos())
-    grid[0] = time.monotonic_ns()
-    node.create_timer(1e-3, on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        node.create_subscription(Float64MultiArray, PAIR_ECHO_TOPIC, ticks.on_callback, _qos())
+    ticks.grid = time.monotonic_ns()
+    node.create_timer(1e-3, ticks.on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
     scheduling = _set_priority(priority)
     _spin_until(node, warmup)
-    recording[0] = True
+    ticks.recording = True
     cpu0, wall0 = _cpu_seconds(), time.monotonic()
     _spin_until(node, duration)
     cpu, wall = _cpu_seconds() - cpu0, time.monotonic() - wall0
     if replies is not None:
         replies.destroy()
     node.destroy_node()
+    rtt, period = ticks.rtt, ticks.period
     return {'role': 'publisher', 'cpu_s': cpu, 'wall_s': wall, 'states': len(period) + 1,
             'answers': len(rtt), 'cpu_share': cpu / wall, 'scheduling': scheduling,
             'answers_by': answers,
             'rtt_p50_ms': _percentile(rtt, 50) / 1e6, 'rtt_p99_ms': _percentile(rtt, 99) / 1e6,
             'period_p50_ms': _percentile(period, 50) / 1e6,
             'period_p99_ms': _percentile(period, 99) / 1e6,
-            'fresh_share': 100.0 * fresh['fresh'] / max(fresh['steps'], 1)}
+            'fresh_share': 100.0 * ticks.fresh / max(ticks.steps, 1)}
 
 
 def _echo(duration, warmup, priority=0):

@@ -70,18 +70,10 @@ def _mujoco_figures(scn, repeat):
     return fig
 
 
-def run(args=None):
-    """Measure the core figures; returns a dict of results with the machine details."""
-    from puma_fuzzy_ctc.control.laws import ComputedTorqueController
+def _fuzzy_figures(rng, repeat):
+    """Time the fuzzy inference: a 3-joint call, its scalar kernels, skfuzzy, a 100k batch."""
     from puma_fuzzy_ctc.control.fuzzy import FuzzyPD, fuzzy_pd, lyapunov_table
-    from puma_fuzzy_ctc.control.reference import load_scenario
-    from puma_fuzzy_ctc.simulation.simulate import simulate
-
-    repeat = getattr(args, 'repeat', 7) if args is not None else 7
-    rng = np.random.default_rng(0)
-    out = {'machine': machine_details(), 'repeat': repeat, 'figures': {}}
-    fig = out['figures']
-
+    fig = {}
     fz = FuzzyPD('lyapunov')
     table = lyapunov_table()
     x1 = rng.uniform(-6, 6, 3)
@@ -97,7 +89,6 @@ def run(args=None):
     t_kernel, _ = median_time(three_scalar, repeat=repeat, number=2000)
     fig['fuzzy_3joint_us'] = t_api * 1e6
     fig['fuzzy_3joint_kernel_us'] = t_kernel * 1e6
-
     sk = _skfuzzy_system(table)
     if sk is not None:
         def sk_three():
@@ -111,32 +102,46 @@ def run(args=None):
         fig['speedup_vs_skfuzzy'] = t_sk / t_api
     else:
         fig['skfuzzy_3joint_us'] = None
-
     b1 = rng.uniform(-7, 7, 100_000)
     b2 = rng.uniform(-7, 7, 100_000)
     t_batch, _ = median_time(lambda: fz.evaluate(b1, b2), repeat=repeat)
     fig['fuzzy_batch_100k_ms'] = t_batch * 1e3
+    return fig
 
+
+def _loop_figures(rng, repeat, scn):
+    """Time one controller tick, one 10 s closed loop, 256 of them in a batch."""
+    from puma_fuzzy_ctc.control.laws import ComputedTorqueController
+    from puma_fuzzy_ctc.simulation.simulate import simulate
+    fig = {}
     ctrl = ComputedTorqueController('lyapunov')
     q, qd = np.array([0.1, -0.2, 0.3]), np.array([0.0, 0.1, -0.1])
     qr, qdr, qddr = np.array([0.5, 0.5, 0.5]), np.zeros(3), np.zeros(3)
     t_ctrl, _ = median_time(lambda: ctrl.compute(q, qd, qr, qdr, qddr), repeat=repeat,
                             number=2000)
     fig['controller_tick_us'] = t_ctrl * 1e6
-
-    scn = load_scenario('step', duration=10.0)
     t_sim, _ = median_time(lambda: simulate(scn, 'lyapunov'), repeat=max(3, repeat // 2))
     fig['sim_10s_wall_s'] = t_sim
     fig['sim_10s_realtime_factor'] = 10.0 / t_sim
-
     gains = {'kp': rng.uniform(2, 8, (256, 3)), 'kd': rng.uniform(0.5, 2, (256, 3)),
              'ku': rng.uniform(10, 30, (256, 3))}
     t_pop, _ = median_time(lambda: simulate(scn, 'lyapunov', gains=gains), repeat=3)
     fig['sim_256x10s_wall_s'] = t_pop
     fig['sim_256x10s_sim_s_per_s'] = 2560.0 / t_pop
+    return fig
 
+
+def run(args=None):
+    """Measure the core figures; returns a dict of results with the machine details."""
+    from puma_fuzzy_ctc.control.reference import load_scenario
+    repeat = getattr(args, 'repeat', 7) if args is not None else 7
+    rng = np.random.default_rng(0)
+    out = {'machine': machine_details(), 'repeat': repeat, 'figures': {}}
+    fig = out['figures']
+    fig.update(_fuzzy_figures(rng, repeat))
+    scn = load_scenario('step', duration=10.0)
+    fig.update(_loop_figures(rng, repeat, scn))
     fig.update(_mujoco_figures(scn, repeat))
-
     out['targets'] = {}
     for name, (target, unit, sense) in TARGETS.items():
         value = fig.get(name)

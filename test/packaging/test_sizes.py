@@ -19,13 +19,9 @@ MAX_MODULE_LINES = 400
 MODULES = sorted(PACKAGE.rglob('*.py'))
 IDS = [str(p.relative_to(PACKAGE)) for p in MODULES]
 
-#: Files over a limit when the test was written (issue 23, item 6), each in another
-#: helper's area: marked strict xfail, so the suite says which remain and an entry must go
-#: as soon as its file complies (a strict xfail that passes fails the run).
-KNOWN_LONG_FUNCTIONS = {
-    'benchmarks/analyze.py': 'write_bag', 'benchmarks/bare_pair.py': '_publisher',
-    'benchmarks/core.py': 'run',
-}
+#: Files allowed over a limit (strict xfail: an entry must go as soon as its file complies).
+#: Every file complied when the release closed (issue 23, item 6): keep these empty.
+KNOWN_LONG_FUNCTIONS = {}
 KNOWN_LONG_MODULES = set()
 
 
