@@ -89,3 +89,9 @@ def test_the_counter_sees_what_it_must():
     assert too_long(over) == ['C.g (line 2): 62 lines']
     assert sorted(too_long(nested)) == ['outer (line 1): 63 lines',
                                         'outer.inner (line 2): 61 lines']
+
+
+def test_no_two_test_files_share_a_name():
+    """pytest imports test files by base name (no packages): two alike stop the collection."""
+    names = [p.name for p in (PACKAGE.parent / 'test').rglob('test_*.py')]
+    assert sorted({n for n in names if names.count(n) > 1}) == []

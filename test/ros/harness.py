@@ -56,7 +56,7 @@ DOMAINS = {
     'test_real_stack': range(211, 223),
     'test_mujoco_plant': range(223, 227),
     'test_live_view': range(227, 231),
-    'test_approach': range(231, 233),      # 232: Fast DDS's last domain id
+    'test_off_target_start': range(231, 233),      # 232: Fast DDS's last domain id
 }
 
 _next = {}
