@@ -38,9 +38,10 @@ intake and what it reports are `puma_fuzzy_ctc.nodes.plant_io`. ``command_semant
   timeout) the drive brakes and holds: G(q) plus a PD hold (``hold_kp``, ``hold_kd``)
   about the pose latched when the commands stopped, clamped. It never applies zero torque.
 * ``forward``: ros2_control's JointGroupEffortController in front of the arm: the last
-  command applied for ever (no timeout, no brake), read best effort with depth 1, zero
-  effort on deactivation and until the first command, and a command of the wrong length
-  deactivates the plant (as the controller manager deactivates a failing controller).
+  command applied for ever (no timeout, no brake), read best effort with depth 1, braked
+  until the first effort since activation (as a real drive is until enabled), and a
+  command of the wrong length writes zero and deactivates the plant (as the controller
+  manager deactivates a failing controller).
 
 ``pause_states`` (a test hook) stops publishing ``joint_states`` while the arm moves on.
 """

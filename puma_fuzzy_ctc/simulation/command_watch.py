@@ -20,10 +20,13 @@ decided here, without ROS, so that the decisions can be tested in process:
 - **lockstep**: a command naming a state other than the last is ``stale_commands``; a wait
   longer than the lockstep timeout is one step of the safe reaction (``lockstep_timeouts``);
 - **forward semantics** (``held=True``, ros2_control's forward effort controller): the
-  last good command is applied for ever (no timeout, no safe reaction); before the first
-  one, and after a `reset`, the command is zero, as the effort controller writes on its
-  deactivation. A command of the wrong length sets ``fault`` (the controller manager
-  deactivates an effort controller whose update fails on one) and zero until a `reset`.
+  last good command is applied for ever (no timeout, no safe reaction). Before the first
+  command since the last `reset` (an activation) nothing has written an effort yet: the
+  drive stays braked, as a real drive does until it is enabled with a first effort (the
+  drive's safe reaction, counted as ``braked_steps``, apart from ``holds``, which count a
+  lost command). A command of the wrong length sets ``fault`` (the controller manager
+  deactivates an effort controller whose update fails on one) and zero effort, as the
+  effort controller writes on its deactivation, until a `reset`.
 
 Times are integer nanoseconds: ``mono`` the monotonic clock of the deadlines, ``now`` the
 clock of the commands' arrival times (the system clock in realtime, as DDS stamps them).
@@ -38,7 +41,7 @@ MAX_CATCH_UP = 50
 #: The watch's counters (the plant's diagnostics report them).
 COUNTS = ('fresh', 'fresh_by_deadline', 'stale_cycles', 'holds', 'hold_onsets',
           'overruns', 'late_steps', 'lockstep_timeouts', 'stale_commands', 'bad_commands',
-          'inactive_commands')
+          'inactive_commands', 'braked_steps')
 
 _ZERO = (0.0, 0.0, 0.0)
 
@@ -138,8 +141,11 @@ class CommandWatch:
             n['overruns'] += 1
             n['late_steps'] += count
         cmd = self.command
+        if cmd is None and self.held and self.fault is not None:
+            return count, _ZERO, None   # deactivated on the fault: it wrote zero
         if cmd is None and self.held:
-            return count, _ZERO, None
+            n['braked_steps'] += count  # braked until a first effort comes
+            return count, None, None
         if cmd is None or (not self.held and now - cmd[2] > self.timeout_ns):
             n['holds'] += count
             if not self.holding and cmd is not None:  # the watchdog's reaction begins

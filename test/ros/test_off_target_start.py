@@ -89,16 +89,12 @@ def test_reference_plans_from_the_first_state_and_leaves_the_start_to_the_contro
 
 CONFIGURE, ACTIVATE = 1, 3          # lifecycle_msgs/Transition ids
 STAND = (0.5, -0.8, 0.4)            # where the arm stands when the stack comes up, rad
-# Plant parameters of the run. The plant's command_timeout is raised to 0.5 s so that its
-# drive applies the last command the way ros2_control's forward effort controller does
-# (held, not replaced by the drive's brake-and-hold after 20 ms: a late answer on a busy
-# host must not count against the controller).
-# TODO(issue 20 item 4): run the plant with command_semantics forward once it is in main.
-# That mode applies zero effort until the first command (helper loopcore's design), so the
-# arm cannot stand at STAND while the controller is inactive: a real drive is braked until
-# enabled. The forward variant needs the plant to hold (brake) until its first command, or
-# the probe to hold the arm (G(q) + PD on each state) until the controller's first answer.
-PLANT_PARAMS = {'clock': 'realtime', 'initial_position': list(STAND), 'command_timeout': 0.5}
+# The plant has ros2_control's forward-controller semantics (issue 20 item 4): the last
+# command is applied for ever, no brake on command loss; before the first effort the drive
+# stays braked, as a real drive does until it is enabled, so the arm stands at STAND while
+# the controller is unconfigured and inactive.
+PLANT_PARAMS = {'clock': 'realtime', 'initial_position': list(STAND),
+                'command_semantics': 'forward'}
 
 
 def test_activated_by_hand_the_controller_approaches_from_where_the_arm_stands(

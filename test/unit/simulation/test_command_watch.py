@@ -176,13 +176,17 @@ def test_forward_semantics_hold_the_last_command_for_ever(age):
     assert tau == TAU and w.n['holds'] == 0 and w.n['hold_onsets'] == 0
 
 
-def test_forward_semantics_apply_zero_before_the_first_command_and_after_reset():
+def test_forward_semantics_keep_the_drive_braked_until_the_first_command_since_reset():
+    """Nothing has written an effort yet: the drive's brake holds (a real drive is braked
+    until it is enabled), not zero effort, which would let the arm fall."""
     w = _watch(held=True)
-    assert w.plan(M0 + DT, T0, 0, (M0, T0), T0)[1] == (0.0, 0.0, 0.0)
+    assert w.plan(M0 + DT, T0, 0, (M0, T0), T0)[1] is None     # the safe reaction
+    assert w.n['braked_steps'] == 1 and w.n['holds'] == w.n['hold_onsets'] == 0
     w.offer(TAU, T0, T0)
-    w.reset(T0 + 1)      # the effort controller's deactivation writes zero
-    assert w.plan(M0 + 2 * DT, T0 + 2, 1, (M0, T0), T0)[1] == (0.0, 0.0, 0.0)
-    assert w.n['holds'] == 0
+    assert w.plan(M0 + 2 * DT, T0, 1, (M0, T0), T0)[1] == TAU
+    w.reset(T0 + 1)      # deactivated and activated again: braked until a new command
+    assert w.plan(M0 + 3 * DT, T0 + 2, 2, (M0, T0), T0)[1] is None
+    assert w.n['braked_steps'] == 2 and w.n['holds'] == w.n['hold_onsets'] == 0
 
 
 def test_the_counts_are_the_documented_ones():
