@@ -92,6 +92,6 @@ def test_the_counter_sees_what_it_must():
 
 
 def test_no_two_test_files_share_a_name():
-    """pytest imports test files by base name (no packages): two alike stop the collection."""
+    """Two test files of one base name stop the collection (pytest imports them by name)."""
     names = [p.name for p in (PACKAGE.parent / 'test').rglob('test_*.py')]
     assert sorted({n for n in names if names.count(n) > 1}) == []

@@ -177,8 +177,11 @@ def test_forward_semantics_hold_the_last_command_for_ever(age):
 
 
 def test_forward_semantics_keep_the_drive_braked_until_the_first_command_since_reset():
-    """Nothing has written an effort yet: the drive's brake holds (a real drive is braked
-    until it is enabled), not zero effort, which would let the arm fall."""
+    """
+    Nothing has written an effort yet: the drive's brake holds, not zero effort.
+
+    A real drive is braked until it is enabled; zero effort would let the arm fall.
+    """
     w = _watch(held=True)
     assert w.plan(M0 + DT, T0, 0, (M0, T0), T0)[1] is None     # the safe reaction
     assert w.n['braked_steps'] == 1 and w.n['holds'] == w.n['hold_onsets'] == 0
