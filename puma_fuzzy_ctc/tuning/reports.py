@@ -24,18 +24,13 @@ def gains_by_mode(path, modes=MODES):
 
 def best_gains_yaml(result):
     """Return the gains file of a table2 result: each mode's lowest-cost seed (YAML text)."""
-    import yaml
-    best = {}
-    for mode, entry in result['modes'].items():
-        seed, g = min(entry['gains'].items(), key=lambda kv: kv[1]['cost'])
-        best[mode] = {k: g[k] for k in ('kp', 'kd', 'ku')}
-        best[mode]['seed'] = int(seed)
-    return yaml.safe_dump({'tuner': 'puma-fuzzy-ctc study table2 (lowest-cost seed per mode)',
-                           'settings': result['settings'],
-                           'gains': {m: {k: v for k, v in g.items() if k != 'seed'}
-                                     for m, g in best.items()},
-                           'seeds': {m: g['seed'] for m, g in best.items()}},
-                          sort_keys=False)
+    from puma_fuzzy_ctc.tuning.gains_file import dump_gains_yaml, gains_document
+    best = {mode: min(entry['gains'].items(), key=lambda kv: kv[1]['cost'])
+            for mode, entry in result['modes'].items()}
+    return dump_gains_yaml(gains_document(
+        {m: g for m, (_, g) in best.items()},
+        tuner='puma-fuzzy-ctc study table2 (lowest-cost seed per mode)',
+        settings=result['settings'], seeds={m: int(seed) for m, (seed, _) in best.items()}))
 
 
 def robustness_study(gains_path, noise_seeds, progress=None):

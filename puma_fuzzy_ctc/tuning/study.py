@@ -19,7 +19,6 @@ import sys
 import time
 
 import numpy as np
-import yaml
 
 from puma_fuzzy_ctc.control.laws import Gains, MODES, default_gains
 from puma_fuzzy_ctc.machine import load_average, machine_details, source_commit
@@ -242,19 +241,18 @@ def tables(data):
 
 def tuned_gains_file(data, variant=DEFAULT_VARIANT):
     """Return a gains file (`control.load_gains` format): each mode's best ``variant`` run."""
-    out = {'gains': {}, 'source': {}}
+    from puma_fuzzy_ctc.tuning.gains_file import gains_document
+    gains, source = {}, {}
     for mode, runs in data['runs'].items():
         if variant not in runs:
             continue
         best = min(runs[variant], key=lambda e: e['cost'])
-        out['gains'][mode] = best['gains']
+        gains[mode] = best['gains']
         method, update, b = VARIANTS[variant]
-        out['source'][mode] = {'method': method, 'update': update, 'b': b,
-                               'seed': best['seed'], 'cost': best['cost'],
-                               'default_gains_cost': data['default'][mode]}
-    out['settings'] = data['settings']
-    out['study_source'] = data.get('source')
-    return out
+        source[mode] = {'method': method, 'update': update, 'b': b, 'seed': best['seed'],
+                        'cost': best['cost'], 'default_gains_cost': data['default'][mode]}
+    return gains_document(gains, source=source, settings=data['settings'],
+                          study_source=data.get('source'))
 
 
 def plot_convergence(data, path):
@@ -319,8 +317,8 @@ def main(argv=None):
     text = tables(data)
     (out_dir / 'tuning_tables.md').write_text(text + '\n')
     if any(DEFAULT_VARIANT in runs for runs in data['runs'].values()):
-        (out_dir / 'tuned_gains.yaml').write_text(yaml.safe_dump(
-            tuned_gains_file(data), sort_keys=False, default_flow_style=None))
+        from puma_fuzzy_ctc.tuning.gains_file import dump_gains_yaml
+        (out_dir / 'tuned_gains.yaml').write_text(dump_gains_yaml(tuned_gains_file(data)))
     plot_convergence(data, out_dir / 'figures' / 'tuning_convergence.png')
     print(text)
     return 0
