@@ -97,7 +97,8 @@ def _f(values, key):
         return float('nan')
 
 
-def _realtime(tmp, duration, domain_id, priority, tag, echo=False, engine='closed_form'):
+def _realtime(tmp, duration, domain_id, priority, tag, echo=False, engine='closed_form',
+              viewer_port=None):
     """One realtime run with the recorder (and the echo); the nodes' figures and the bag's."""
     from puma_fuzzy_ctc.benchmarks.echo import ECHO_TOPIC
     from puma_fuzzy_ctc.benchmarks.loop_record import record_figures
@@ -112,7 +113,7 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False, engine='close
         plant_parameters = {'probe_topic': ECHO_TOPIC}
     plant_parameters.update({} if engine == 'closed_form' else {'engine': engine})
     load0 = _load()
-    with _Steal() as steal, viewer_for(_FOXGLOVE_PORT[0], extra) as viewer:
+    with _Steal() as steal, viewer_for(viewer_port, extra) as viewer:
         out = _retry(lambda attempt: run_graph(
             Path(tmp) / f'rt_{tag}_{attempt}', 'lyapunov', scenario, duration, 'realtime',
             domain_id=domain_id, extra_nodes=extra, fifo_priority=priority,
@@ -154,7 +155,8 @@ def _realtime(tmp, duration, domain_id, priority, tag, echo=False, engine='close
     return fig
 
 
-#: ``--foxglove PORT``: every realtime run with the live view and a subscribed viewer.
+#: ``--foxglove PORT``: the default run once more with the live view and a subscribed
+#: viewer, right after the default run (the two compared in ``viewer``).
 _FOXGLOVE_PORT = [None]
 
 
@@ -267,6 +269,10 @@ def _quiet_runs(tmp, s, runs):
         runs['pair_fifo'] = _pair(s.pair_s, s.pair_dom, s.priority)
     runs['realtime_default'] = _realtime(tmp, s.duration, None, s.priority, 'default',
                                          s.echo)
+    if _FOXGLOVE_PORT[0]:
+        runs['realtime_default_viewer'] = _realtime(tmp, s.duration, None, s.priority,
+                                                    'default_viewer', s.echo,
+                                                    viewer_port=_FOXGLOVE_PORT[0])
     if s.priority > 0:
         runs['pair_fifo_after'] = _pair(s.pair_s, s.pair_dom, s.priority)
     runs.update(engine_runs(s.args, lambda e: _realtime(tmp, s.duration, None, s.priority,
@@ -333,6 +339,24 @@ def _targets(figures, ratios, degradation, runs):
     return targets
 
 
+def _viewer_effect(runs):
+    """Return the viewer run against the default run of the same bench run, or {}."""
+    if 'realtime_default_viewer' not in runs:
+        return {}
+    off, on = runs['realtime_default'], runs['realtime_default_viewer']
+    fresh = {k: min(r['fresh_share'], r['bag_fresh_share'])
+             for k, r in (('off', off), ('on', on))}
+
+    def ratio(key):
+        return on[key] / off[key] if off.get(key) else float('nan')
+    return {'fresh_share_off': fresh['off'], 'fresh_share_on': fresh['on'],
+            'plant_cpu_ratio': ratio('cpu_per_sim_s_plant'),
+            'controller_cpu_ratio': ratio('cpu_per_sim_s_controller'),
+            'rtt_p50_ratio': ratio('rtt_controller_p50'),
+            'stamp_gaps_on': on.get('stamp_gaps'),
+            'viewer_messages': on.get('viewer_messages')}
+
+
 def run(args):
     """Run the loop benchmark; return machine, figures, targets, ratios and every run."""
     s = _settings(args)
@@ -349,7 +373,8 @@ def run(args):
     if s.shares:
         from puma_fuzzy_ctc.benchmarks.burst import degradation as _degradation
         degradation = _degradation(runs, s.shares)
-    return {'machine': info, 'figures': figures,
+    viewer = _viewer_effect(runs)
+    return {'machine': info, 'figures': figures, 'viewer': viewer,
             'targets': _targets(figures, ratios, degradation, runs), 'ratios': ratios,
             'runs': runs, 'degradation': degradation,
             'settings': {'realtime_duration_s': s.duration, 'pair_duration_s': s.pair_s,

@@ -50,6 +50,9 @@ def markdown(res):
                          f"{d['missed_run']} | {d['missed_pair']} | {d['bound']} | "
                          f"{'yes' if d['complete_bag'] else 'no'} | "
                          f"{'yes' if d['met'] else 'no'} |")
+    if res.get('viewer'):
+        lines += ['', 'Live view (the default run again with a viewer connected): '
+                  + ', '.join(f'{k} {_cell(v)}' for k, v in res['viewer'].items())]
     lines += ['', '| target | value | bound | met |', '|---|---|---|---|']
     for key, t in res['targets'].items():
         rel = '>=' if t['sense'] == 'min' else '<='
