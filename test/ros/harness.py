@@ -30,6 +30,7 @@ from puma_fuzzy_ctc.resources import config_path
 from puma_fuzzy_ctc.wire import parse_stamp_tag
 
 __all__ = ['DOMAINS', 'domain_range', 'next_domain', 'start_node', 'alive', 'realtime_probe',
+           'lockstep_run',
            'Probe', 'State', 'Command', 'hold_trajectory', 'JOINTS', 'NS', 'Q']
 
 NS = 1_000_000_000
@@ -447,3 +448,26 @@ def hold_trajectory(q, joints=JOINTS):
     from puma_fuzzy_ctc.control.reference import Reference
     from puma_fuzzy_ctc.nodes.convert import reference_to_trajectory
     return reference_to_trajectory(Reference([0.0], [list(q)]), tuple(joints))
+
+
+def lockstep_run(tmp_path, mode, duration, domain_id, **options):
+    """
+    Run a lockstep step scenario through the real graph; return (scenario, outcome, run).
+
+    Checked here, as every lockstep test needs it: every process ended with 0, the plant
+    never timed out or held, and the bag holds exactly the ``duration`` s of states.
+    ``options`` go to `run_graph` (``plant_parameters``, ...).
+    """
+    from puma_fuzzy_ctc.bags import read_run
+    from puma_fuzzy_ctc.control.reference import load_scenario
+    from puma_fuzzy_ctc.graph.launcher import run_graph
+    from puma_fuzzy_ctc.wire import PLANT_STATUS
+    scenario = load_scenario('step', duration=duration)
+    out = run_graph(tmp_path / 'bag', mode, scenario, duration, 'lockstep',
+                    domain_id=domain_id, connect_timeout=60.0, **options)
+    assert out.returncodes and all(c == 0 for c in out.returncodes.values())
+    plant = out.diagnostics[PLANT_STATUS]
+    assert plant['lockstep_timeouts'] == '0' and plant['holds'] == '0'
+    run = read_run(out.bag, require=('joint_states', 'commands', 'reference'))
+    assert run.t.size == int(round(duration / 1e-3)) + 1, run.warnings
+    return scenario, out, run

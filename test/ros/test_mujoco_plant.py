@@ -12,11 +12,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from puma_fuzzy_ctc.bags import read_run
-from puma_fuzzy_ctc.control.reference import load_scenario
-from puma_fuzzy_ctc.graph.launcher import run_graph
 from puma_fuzzy_ctc.simulation.simulate import simulate
-from puma_fuzzy_ctc.wire import PLANT_STATUS
+
+from harness import lockstep_run
 
 pytest.importorskip('mujoco')
 
@@ -30,17 +28,8 @@ def test_lockstep_mujoco_run_is_the_offline_mujoco_run(tmp_path, domain_id):
     the closed form: within 1e-2 rad on joints 2 and 3 (the waist carries the URDF's
     heavier a11) and not equal (the engine really changed).
     """
-    duration = 1.0
-    scenario = load_scenario('step', duration=duration)
-    out = run_graph(tmp_path / 'bag', 'pd', scenario, duration, 'lockstep',
-                    domain_id=domain_id, connect_timeout=60.0,
-                    plant_parameters={'engine': 'mujoco'})
-    assert out.returncodes and all(c == 0 for c in out.returncodes.values())
-    plant = out.diagnostics[PLANT_STATUS]
-    assert plant['lockstep_timeouts'] == '0' and plant['holds'] == '0'
-    run = read_run(out.bag, require=('joint_states', 'commands', 'reference'))
-    n = int(round(duration / 1e-3)) + 1
-    assert run.t.size == n, run.warnings
+    scenario, _, run = lockstep_run(tmp_path, 'pd', 1.0, domain_id,
+                                    plant_parameters={'engine': 'mujoco'})
     offline = simulate(scenario, 'pd', engine='mujoco')
     assert_allclose(run.q, offline.q, rtol=0, atol=1e-6)
     closed = simulate(scenario, 'pd')

@@ -23,7 +23,7 @@ from puma_fuzzy_ctc.evaluation.metrics import tracking_metrics
 from puma_fuzzy_ctc.control.reference import load_scenario
 from puma_fuzzy_ctc.simulation.simulate import simulate
 
-from harness import Probe
+from harness import Probe, lockstep_run
 
 
 def _error_metrics(run, scenario):
@@ -40,15 +40,8 @@ def test_lockstep_closes_the_loop_and_reproduces_simulate(tmp_path, domain_id, m
     controller and RK4 tick on the same float64 states, so only rounding differs.
     """
     duration = 1.0
-    scenario = load_scenario('step', duration=duration)
-    out = run_graph(tmp_path / 'bag', mode, scenario, duration, 'lockstep',
-                    domain_id=domain_id, connect_timeout=60.0)
-    assert out.returncodes and all(c == 0 for c in out.returncodes.values())
-    plant = out.diagnostics[PLANT_STATUS]
-    assert plant['lockstep_timeouts'] == '0' and plant['holds'] == '0'
-    run = read_run(out.bag, require=('joint_states', 'commands', 'reference'))
+    scenario, out, run = lockstep_run(tmp_path, mode, duration, domain_id)
     n = int(round(duration / 1e-3)) + 1
-    assert run.t.size == n, run.warnings
     assert run.commands.shape[0] >= n - 1
     assert_allclose(run.t, np.arange(n) * 1e-3, atol=1e-12)
     sim = simulate(scenario, mode)
