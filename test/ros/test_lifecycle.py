@@ -176,22 +176,22 @@ def test_plant_tick_takes_the_newest_command_and_drops_one_sent_before_activatio
         peer.wait_for(lambda: peer.cmd_pub.get_subscription_count() >= 1, 30, procs,
                       'the plant subscribed to the commands')
         peer.publish_command(before)
-        peer.spin(0.3)   # received, well within command_timeout (1 s) of the activation
+        # received long before the activation (a busy host delays delivery by far less),
+        # and within command_timeout (1 s) of it, so only the activation rule can drop it
+        peer.spin(0.8)
         assert peer.transition('plant', ACTIVATE)
         peer.wait_for(lambda: len(peer.states) > 20, 30, procs, 'states after activate')
         first = [s.effort for s in peer.states[:20]]
         assert all(not np.allclose(e, before) for e in first), 'the old command was applied'
-        answered = 0
-        while answered < 300:
+
+        def answer_and_check():
+            # answer the newest state, every 2 ms, until an answer was applied and one
+            # step counted fresh (how many it takes is the host's)
+            peer.publish_command(answer, tag=peer.states[-1].stamp)
             peer.spin(0.002)
-            stamp = peer.states[-1].stamp
-            peer.publish_command(answer, tag=stamp)
-            answered += 1
-        peer.spin(0.3)
-        efforts = [s.effort for s in peer.states[-200:]]
-        assert any(np.allclose(e, answer) for e in efforts), 'no answer was applied'
-        peer.wait_for(lambda: int(peer.diag.get('plant: timing', {}).get('fresh', 0)) >= 1,
-                      30, procs, 'a fresh step counted')
+            return (any(np.allclose(s.effort, answer) for s in peer.states[-200:])
+                    and int(peer.diag.get('plant: timing', {}).get('fresh', 0)) >= 1)
+        peer.wait_for(answer_and_check, 60, procs, 'an answer applied and a fresh step')
         diag = peer.diag['plant: timing']
         assert int(diag['inactive_commands']) >= 1
         assert float(diag['rtt_p50_ms']) > 0.0
