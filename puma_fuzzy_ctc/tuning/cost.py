@@ -120,7 +120,8 @@ class TuningCost:
         self.sat_allow = float(sat_allow)
         self.sat_weight = float(sat_weight)
         self.divergence_cost = float(divergence_cost)
-        self.substeps = int(substeps)
+        from puma_fuzzy_ctc.simulation.tick import check_tick
+        _, self.substeps = check_tick(1e-3, substeps)   # the one check (a one-line error)
         self.max_batch = int(max_batch)
         self.n_evaluations = 0
         self.n_runs = 0
