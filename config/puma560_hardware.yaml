@@ -3,8 +3,9 @@
 # simulator for ros2_control"). Names, types and ranges are graph/schema.py's, as in
 # config/puma_fuzzy_ctc.yaml, whose defaults hold for everything not set here. What differs
 # from the simulated run, and why:
-#   - nothing moves until a person says so: the controller starts unconfigured
-#     (autostart: false); `ros2 lifecycle set /controller configure`, then `activate`;
+#   - nothing moves until a person says so: the controller starts inactive (autostart:
+#     false, configure_at_start: true: configured, subscribed, publishing no command);
+#     `ros2 lifecycle set /controller activate` starts it;
 #   - the reference starts where the arm is: an approach from the first measured pose to
 #     the scenario's target (control/approach.py), not a step from the scenario's start;
 #   - the controller runs below the controller manager's realtime priority (below).
@@ -13,7 +14,8 @@
   ros__parameters:
     joints: [joint_1, joint_2, joint_3]
     mode: lyapunov             # pd | flc | lyapunov
-    autostart: false           # configure and activate by hand (ros2 lifecycle set)
+    autostart: false           # never activates by itself: a person does (ros2 lifecycle set)
+    configure_at_start: true   # ...from inactive: configured at start, one `activate` to go
     # driver angles -> model angles: q_model = sign * (q_driver - offset); torques * sign.
     # Identity for the mock and our plant; a real driver's zero and direction go here.
     joint_offsets: [0.0, 0.0, 0.0]

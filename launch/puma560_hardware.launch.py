@@ -10,9 +10,9 @@ description share/puma_fuzzy_ctc/urdf/puma560.urdf (it publishes ``robot_descrip
 which the Jazzy controller manager waits for and builds its hardware from, and turns
 ``joint_states`` into ``/tf``), spawners that load and activate ``joint_state_broadcaster``
 and ``effort_controller``, and our ``controller``, ``reference`` and ``recorder`` with the
-hardware profile config/puma560_hardware.yaml: the controller stays unconfigured until a
-person configures and activates it (``ros2 lifecycle set /controller configure``, then
-``activate``), the reference is an approach from the arm's first measured pose to the
+hardware profile config/puma560_hardware.yaml: the controller starts inactive (configured,
+no command) until a person activates it (``ros2 lifecycle set /controller activate``), the
+reference is an approach from the arm's first measured pose to the
 scenario's target, and the controller's threads run below the controller manager's
 priority (the profile says why). The URDF's ``<ros2_control>`` block names the hardware
 plugin (``mock_components/GenericSystem``: commands are mirrored as states, nothing

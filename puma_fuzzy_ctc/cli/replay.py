@@ -28,7 +28,7 @@ __all__ = ['add_parser', 'controller_parameters', 'compare_commands']
 _REPLAY_PARAMETERS = {'use_sim_time': True, 'max_state_age': 3600.0}
 #: Stored parameters not passed on (the replay's own topics and process settings).
 _NOT_PASSED = {'use_sim_time', 'max_state_age', 'effort_controller', 'executor',
-               'diagnostics_rate_hz', 'state_timeout', 'autostart'}
+               'diagnostics_rate_hz', 'state_timeout', 'autostart', 'configure_at_start'}
 
 
 def add_parser(sub):

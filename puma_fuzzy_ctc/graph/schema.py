@@ -38,6 +38,12 @@ _EFFORT_CONTROLLER = ParamSpec(
     'effort_controller', DEFAULT_EFFORT_CONTROLLER, 'name of the effort controller whose '
     '<name>/commands carry the torques (ros2_control JointGroupEffortController; the UR '
     f'driver calls it {UR_EFFORT_CONTROLLER})', read_only=True)
+#: With autostart false: configure at start and stay inactive (the controller spawner's
+#: ``--inactive``), so that one ``activate`` by a person starts the node (hardware profile).
+_CONFIGURE_AT_START = ParamSpec(
+    'configure_at_start', False, 'with autostart false: configure at start and stay '
+    'inactive until the activate transition (ros2 lifecycle set <node> activate); false: '
+    'stay unconfigured; ignored with autostart true', read_only=True)
 #: Realtime options as ros2_control_node names them (applied at configure; nodes/realtime.py).
 _REALTIME = (
     ParamSpec('thread_priority', 50, 'SCHED_FIFO priority of the loop, as ros2_control_node\'s '
@@ -84,6 +90,7 @@ class PlantConfig(SchemaConfig):
     hold_kd: tuple = HOLD_KD
     duration: float = 0.0
     autostart: bool = True
+    configure_at_start: bool = False
     start_min_subscribers: int = 1
     diagnostics_rate_hz: float = 10.0
     probe_topic: str = ''
@@ -146,6 +153,7 @@ class PlantConfig(SchemaConfig):
         ParamSpec('autostart', True, 'configure at start, activate as soon as the start '
                   'condition holds; false: stay unconfigured until the lifecycle '
                   'transitions come (the launcher drives them)', read_only=True),
+        _CONFIGURE_AT_START,
         ParamSpec('start_min_subscribers', 1, 'start condition: /joint_states has this many '
                   'matched subscriptions (the launcher: controller + recorder) and, in '
                   'lockstep, the commands have a publisher', low=0, high=100,
@@ -223,6 +231,7 @@ class ControllerConfig(SchemaConfig):
     joint_signs: tuple = (1.0, 1.0, 1.0)
     controller_state_rate_hz: float = 100.0
     autostart: bool = True
+    configure_at_start: bool = False
     thread_priority: int = 50
     lock_memory: bool = False
     cpu_affinity: tuple = ()
@@ -272,6 +281,7 @@ class ControllerConfig(SchemaConfig):
         ParamSpec('autostart', True, 'configure and activate at start (ros2 run); false: '
                   'stay unconfigured until the lifecycle transitions come (a launcher, '
                   'ros2 lifecycle set)', read_only=True),
+        _CONFIGURE_AT_START,
         *_REALTIME,
         _EXECUTOR,
     )

@@ -20,7 +20,9 @@ what is in force is ``self.realtime`` (the diagnostics report it).
 
 rclpy has no lifecycle subscription or timer, so the subclasses gate their callbacks by
 hand on ``self.active``. With ``autostart`` (the default for a standalone start) the node
-configures and activates itself once built, so ``ros2 run`` just works.
+configures and activates itself once built, so ``ros2 run`` just works; with
+``autostart: false`` and ``configure_at_start`` it configures itself and stays inactive, so
+that one ``activate`` by a person starts it (the hardware profile's controller).
 """
 
 import traceback
@@ -104,15 +106,18 @@ class ManagedNode(SchemaParameters, LifecycleNode):
 
     def start_lifecycle(self):
         """
-        Configure and activate now if ``autostart`` is set (the process's start).
+        Configure (``autostart`` or ``configure_at_start``), then activate (``autostart``).
+
+        Called once, at the process's start.
 
         Raises
         ------
         StartupError
-            Autostart's configure was refused (the reason in one line).
+            The configure at start was refused (the reason in one line).
 
         """
-        if not self.config.autostart:
+        autostart = self.config.autostart
+        if not (autostart or self.config.configure_at_start):
             self.get_logger().info('unconfigured; waiting for the configure transition')
             return
         self._starting = True
@@ -121,7 +126,12 @@ class ManagedNode(SchemaParameters, LifecycleNode):
                 raise StartupError(self.failure or 'configure failed')
         finally:
             self._starting = False
-        self.autostart_activate()
+        if autostart:
+            self.autostart_activate()
+        else:
+            self.get_logger().info(
+                f'inactive; waiting for the activate transition (ros2 lifecycle set '
+                f'{self.get_fully_qualified_name()} activate)')
 
     def autostart_activate(self):
         """Activate after an autostart configure (the plant waits for its condition)."""

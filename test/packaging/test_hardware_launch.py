@@ -288,11 +288,12 @@ def test_the_default_params_file_is_the_hardware_profile_and_valid():
 
 
 def test_hardware_profile_starts_nothing_moving():
-    """The controller waits for a person's lifecycle transitions; the reference approaches."""
+    """The controller starts inactive, for a person to activate; the reference approaches."""
     data = _profile()
     controller = _section(data, 'controller')
-    assert controller['autostart'] is False
-    ControllerConfig.spec('autostart').check(controller['autostart'])
+    assert controller['autostart'] is False and controller['configure_at_start'] is True
+    for name in ('autostart', 'configure_at_start'):
+        ControllerConfig.spec(name).check(controller[name])
     reference = _section(data, 'reference')
     assert reference['approach'] is True
     assert 0 < reference['approach_acceleration'] <= 2.0     # a gentle approach (docs/ros.md)

@@ -87,20 +87,27 @@ def test_reference_plans_from_the_first_state_and_leaves_the_start_to_the_contro
 
 # --- issue 20 item 2's bar, against real processes ---------------------------------------
 
-CONFIGURE, ACTIVATE = 1, 3          # lifecycle_msgs/Transition ids
+ACTIVATE = 3                        # lifecycle_msgs/Transition id
 STAND = (0.5, -0.8, 0.4)            # where the arm stands when the stack comes up, rad
 # The plant has ros2_control's forward-controller semantics (issue 20 item 4): the last
 # command is applied for ever, no brake on command loss; before the first effort the drive
 # stays braked, as a real drive does until it is enabled, so the arm stands at STAND while
-# the controller is unconfigured and inactive.
+# the controller is inactive.
 PLANT_PARAMS = {'clock': 'realtime', 'initial_position': list(STAND),
                 'command_semantics': 'forward'}
+
+
+def _hardware_controller():
+    """Return the start settings of the shipped hardware profile's controller."""
+    data = yaml.safe_load(config_path('puma560_hardware.yaml').read_text())
+    section = data['/**/controller']['ros__parameters']
+    return {k: section[k] for k in ('autostart', 'configure_at_start')}
 
 
 def test_activated_by_hand_the_controller_approaches_from_where_the_arm_stands(
         tmp_path, domain_id, procs, monkeypatch):
     """
-    The arm stands at (0.5, -0.8, 0.4) rad; a person configures and activates the controller.
+    The arm stands at (0.5, -0.8, 0.4) rad; the controller starts inactive; a person activates.
 
     From the first state the controller answers (its command names that state) to the
     planned time + 1 s, judged by the recorded states' own stamps (a bag: every state,
@@ -122,7 +129,7 @@ def test_activated_by_hand_the_controller_approaches_from_where_the_arm_stands(
     procs.append(start_node('reference', domain_id, tmp_path,
                             {'approach': True, 'scenario': 'step'}))
     procs.append(start_node('controller', domain_id, tmp_path,
-                            {'autostart': False, 'mode': 'lyapunov'}))
+                            {**_hardware_controller(), 'mode': 'lyapunov'}))
     recorder = start_node('recorder', domain_id, tmp_path, {'output': str(bag)})
     procs.append(recorder)
     peer = Probe(domain_id, monkeypatch, plant_states_only=True)
@@ -134,13 +141,11 @@ def test_activated_by_hand_the_controller_approaches_from_where_the_arm_stands(
         peer.wait_for(lambda: plans, 120, procs, 'the approach planned from the first state')
         peer.wait_for(lambda: 'recorder' in _subscribers(peer, '/joint_states'), 60, procs,
                       'the recorder subscribed')
-        assert peer.state_of('controller') == 'unconfigured'
+        # the hardware profile's start: configured, then nothing until a person activates
+        peer.wait_for(lambda: peer.state_of('controller') == 'inactive', 60, procs,
+                      'the controller configured itself')
         peer.spin(0.5)
         assert not cmds                                    # nothing moves by itself
-        assert peer.transition('controller', CONFIGURE)
-        assert peer.state_of('controller') == 'inactive'
-        peer.spin(0.5)
-        assert not cmds
         assert peer.transition('controller', ACTIVATE)
         peer.wait_for(lambda: cmds, 30, procs, 'a command after the activation')
         t0 = cmds[0].stamp                                 # the state it answered

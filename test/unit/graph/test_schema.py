@@ -96,6 +96,7 @@ def test_controller_rejects(name, value, match):
     ('command_timeout', 0.0, r'within \['),
     ('initial_position', (0.0, 0.0), 'needs 3 values'),
     ('autostart', 1, 'type bool'),
+    ('configure_at_start', 'yes', 'type bool'),
     ('command_semantics', 'hold', 'one of drive, forward'),
 ])
 def test_plant_rejects(name, value, match):
