@@ -119,11 +119,10 @@ class PlantNode(PlantIO, ManagedNode):
         c = self.config
         pset = load_parameter_set(c.parameter_set)
         p = pset.values if c.uncertainty_seed < 0 else pset.sample(c.uncertainty_seed)
-        warm = Plant(p)
-        warm.step(warm.gravity())  # compile/load the drive's kernel before the first tick
         # the MuJoCo engine compiles the URDF here, at configure, never in a tick
         self._plant = Plant(p, c.initial_position, c.initial_velocity, c.dt, c.substeps,
                             _drive(c), engine=c.engine)
+        self._plant.warm_up()   # the kernels and MuJoCo's first step, before the first tick
         self.started = self.finished = self.diverged = False
         self._t_start = self._t_end = None
         self._lockstep = c.clock == 'lockstep'

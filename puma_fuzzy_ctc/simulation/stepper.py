@@ -153,16 +153,39 @@ class Plant:
         """Advance one tick under the safe reaction (command loss); returns (q, qd)."""
         return self._advance(True)
 
-    def _advance(self, hold):
+    def warm_up(self):
+        """
+        Run a commanded and a safe-reaction tick on scratch copies of the state.
+
+        That loads the compiled kernels and makes MuJoCo's first-step allocations, so that
+        the first real tick costs what the others do (the plant node calls it at
+        configure; MuJoCo's first tick took 0.36 s otherwise, a 175 ms stall and 100
+        brake ticks at the start of a 1 kHz run). The state, the last torque, the
+        counters, the delay queue and the step count are left as they were.
+        """
+        tau = self._tau.copy()
+        self._tau[:] = self.gravity()
+        try:
+            if self.drive.delay:
+                delayed_command(self._queue.copy(), self._queued, self._tau, self.drive.delay,
+                                self._tau.copy())
+            for hold in (False, True):
+                self._tick(self._x.copy(), hold, self._xn.copy(), self.applied.copy(),
+                           self._events.copy())
+        finally:
+            self._tau[:] = tau
+
+    def _tick(self, x, hold, x_new, applied, events):
+        """One tick of the drive around the engine, from ``x`` into ``x_new``; ok or not."""
         if self.engine is None:
-            ok = drive_tick(self._x, self._tau, hold, self.params, self._d, self.dt,
-                            self.substeps, self._xn, self.applied, self._events)
-        else:
-            drive_torque(self._x, self._tau, hold, self.params, self._d, self.applied,
-                         self._events)
-            ok = self.engine._step(self._mj, self._mj_data, self._x, self.applied, self._d,
-                                   self.drive.has_friction, self.substeps, self._xn,
-                                   self._events)
+            return drive_tick(x, self._tau, hold, self.params, self._d, self.dt,
+                              self.substeps, x_new, applied, events)
+        drive_torque(x, self._tau, hold, self.params, self._d, applied, events)
+        return self.engine._step(self._mj, self._mj_data, x, applied, self._d,
+                                 self.drive.has_friction, self.substeps, x_new, events)
+
+    def _advance(self, hold):
+        ok = self._tick(self._x, hold, self._xn, self.applied, self._events)
         if not ok:
             raise FloatingPointError(f'plant state diverged at t = {self.t:.3f} s')
         self._x, self._xn = self._xn, self._x

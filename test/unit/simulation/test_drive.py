@@ -297,3 +297,26 @@ def test_substeps_do_not_change_a_hard_stop_contact():
     assert contact[1] == contact[4] == contact[16]
     assert min(contact[1]) > 0
     assert dev[1] < 1e-8 and dev[4] < 1e-8
+
+
+def _ticks(plant):
+    """Five commanded ticks, three safe-reaction ticks, five commanded: every output."""
+    out = []
+    for k in range(13):
+        tau = np.array([5.0, -60.0 + k, 10.0])
+        q, qd = plant.hold() if 5 <= k < 8 else plant.step(tau)
+        out.append(np.concatenate([q, qd, plant.applied, [plant.holding]]))
+    return np.array(out), plant.events, plant.steps
+
+
+@pytest.mark.parametrize('drive', [Drive(), Drive(delay=2), Drive(viscous=(1.0, 2.0, 0.5))])
+def test_warm_up_leaves_the_plant_as_it_was(drive):
+    """The plant node's warm-up at configure changes nothing a later tick sees."""
+    def plant():
+        return Plant(q0=(0.1, -0.2, 0.3), qd0=(0.5, 0.0, -0.2), drive=drive)
+    warm = plant()
+    warm.warm_up()
+    assert warm.steps == 0 and not any(warm.events.values())
+    cold_out, warm_out = _ticks(plant()), _ticks(warm)
+    assert_array_equal(warm_out[0], cold_out[0])
+    assert warm_out[1:] == cold_out[1:]

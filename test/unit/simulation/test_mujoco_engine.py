@@ -239,3 +239,19 @@ def test_rollout_is_free_motion_without_a_drive(engine):
     for b in range(2):
         q_f, _ = engine.free_motion(tau[b], 200, q0=q0[b], drive=Drive.unlimited())
         np.testing.assert_array_equal(q_r[b], q_f[1:])
+
+
+def test_warm_up_leaves_the_mujoco_plant_as_it_was(engine):
+    """The plant node warms MuJoCo's first tick at configure; nothing a later tick sees moves."""
+    def run(warm):
+        plant = Plant(q0=(0.1, -0.2, 0.3), qd0=(0.5, 0.0, -0.2), engine=engine)
+        if warm:
+            plant.warm_up()
+        out = []
+        for k in range(13):
+            q, qd = plant.hold() if 5 <= k < 8 else plant.step(np.array([5.0, -60.0 + k, 10.0]))
+            out.append(np.concatenate([q, qd, plant.applied]))
+        return np.array(out), plant.events, plant.steps
+    cold, warm = run(False), run(True)
+    np.testing.assert_array_equal(warm[0], cold[0])
+    assert warm[1:] == cold[1:]
