@@ -69,7 +69,10 @@ class _Ticks:
     The publisher's 1 kHz tick and its figures: round trips, periods, fresh steps.
 
     A fresh step, as the plant counts them: the tick is on time (at most half a period
-    after its deadline) and the answer to the last state came before it.
+    after its deadline) and the answer to the last state came before it. The share is
+    of the 1 ms deadlines, not of the ticks: rcl's timer skips the deadlines a late tick
+    has passed, while the plant steps every simulated millisecond (a late one catches up
+    and is not fresh), so a deadline without a tick is a missed step here too.
     """
 
     def __init__(self, msg, pub, replies):
@@ -77,6 +80,17 @@ class _Ticks:
         self.sent, self.rtt, self.period = {}, [], []
         self.last, self.recording, self.grid = 0, False, 0   # grid: the timer's deadlines
         self.last_label, self.answered, self.fresh, self.steps = None, False, 0, 0
+        self.first = None       # the tick before the first recorded one, perf ns
+
+    def deadlines(self):
+        """Return the 1 ms deadlines from the tick before the first recorded one to the last."""
+        if self.first is None:
+            return 0
+        return max(self.steps, round((self.last - self.first) / 1_000_000))
+
+    def fresh_share(self):
+        """Return the share of deadlines with a fresh step, %."""
+        return 100.0 * self.fresh / max(self.deadlines(), 1)
 
     def on_answer(self, reply, received=None):
         label = reply.layout.dim[0].label if reply.layout.dim else ''
@@ -100,6 +114,8 @@ class _Ticks:
             answered = self.answered
         self.answered = False
         if self.last and self.recording:
+            if self.first is None:
+                self.first = self.last
             self.period.append(now - self.last)
             self.steps += 1
             on_time = (time.monotonic_ns() - self.grid) % 1_000_000 <= 500_000
@@ -152,7 +168,8 @@ def _publisher(duration, warmup, priority=0, answers='taken'):
             'rtt_p50_ms': _percentile(rtt, 50) / 1e6, 'rtt_p99_ms': _percentile(rtt, 99) / 1e6,
             'period_p50_ms': _percentile(period, 50) / 1e6,
             'period_p99_ms': _percentile(period, 99) / 1e6,
-            'fresh_share': 100.0 * ticks.fresh / max(ticks.steps, 1)}
+            'fresh_share': ticks.fresh_share(), 'deadlines': ticks.deadlines(),
+            'ticks': ticks.steps}
 
 
 def _echo(duration, warmup, priority=0):
@@ -280,7 +297,7 @@ def run_pair(duration=10.0, warmup=2.0, domain_id=None, priority=0, answers='tak
             'rtt_p50_ms': pub['rtt_p50_ms'], 'rtt_p99_ms': pub['rtt_p99_ms'],
             'period_p99_ms': pub['period_p99_ms'], 'fresh_share': pub['fresh_share'],
             'scheduling': pub['scheduling'], 'answers_by': pub['answers_by'],
-            'states': pub['states'],
+            'states': pub['states'], 'deadlines': pub['deadlines'],
             'answers': pub['answers'], 'domain_id': domain, 'duration_s': duration}
 
 

@@ -10,7 +10,8 @@ load. Issue 25 item 4 asks that the loop degrade no worse than rclpy itself:
 
 where the run's missed share is the share of plant steps that did not apply the command
 computed from the previous state (100 - the fresh share; the bag's count where lower) and
-the pair's is its publisher's ticks without the answer to the state before them; and no
+the pair's is its publisher's 1 ms deadlines without a tick on time carrying the answer to
+the state before it (a deadline its timer skipped counts, as a plant step does); and no
 state is missing from the bag (``stamp_gaps`` 0, every state the plant published there).
 """
 
