@@ -17,12 +17,17 @@ foxglove_bridge would show:
 - ``/diagnostics``: every message (a few per second).
 
 Nothing here is on the 1 kHz path: the plant and the controller do not know this node; its
-subscriptions are best effort, depth 1, so it never holds a writer back. The URDF is the
-received ``robot_description``, else the package's. Parameters: ``port``, ``host``,
-``rate_hz``. The SDK (``foxglove-sdk``) is imported only here.
+subscriptions are best effort, depth 1, so it never holds a writer back. The states and
+commands come from the recorder's 50 Hz copies (``display/...``,
+`puma_fuzzy_ctc.nodes.display_relay`) while those have a publisher, so that the view adds
+no reader to the 1 kHz streams (each reader costs their writer a delivery per message);
+without a recorder (after `RELAY_GRACE_S`, discovery's time) it subscribes to the streams
+themselves, and it follows the relay's coming and going every second. ``source: direct``
+always takes the streams. The URDF is the received ``robot_description``, else the
+package's. Parameters: ``port``, ``host``, ``rate_hz``, ``source`` (``auto``, ``direct``).
+The SDK (``foxglove-sdk``) is imported only here.
 """
 
-import importlib
 import sys
 import threading
 import time
@@ -33,15 +38,16 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.nodes.parameters import StartupError
+from puma_fuzzy_ctc.nodes.display_relay import message_class
 from puma_fuzzy_ctc.nodes.spin import main_for
 from puma_fuzzy_ctc.nodes.throttle import Throttle
 from puma_fuzzy_ctc.wire import (COMMAND_TOPIC, CONTROLLER_STATE_TOPICS, DIAGNOSTICS_TOPIC,
-                                 ROBOT_DESCRIPTION_TOPIC, STATE_TOPIC, TF_STATIC_TOPIC,
-                                 TF_TOPIC, TF_TYPE, TOPIC_TYPES, TRAJECTORY_TOPIC,
-                                 TRANSIENT_LOCAL_TOPICS)
+                                 DISPLAY_TOPICS, ROBOT_DESCRIPTION_TOPIC, STATE_TOPIC,
+                                 TF_STATIC_TOPIC, TF_TOPIC, TF_TYPE, TOPIC_TYPES,
+                                 TRAJECTORY_TOPIC, TRANSIENT_LOCAL_TOPICS)
 
 __all__ = ['FoxgloveViewNode', 'VIEW_TOPICS', 'THROTTLED_TOPICS', 'DEFAULT_PORT',
-           'DEFAULT_RATE_HZ', 'main']
+           'DEFAULT_RATE_HZ', 'RELAY_GRACE_S', 'main']
 
 DEFAULT_PORT = 8765
 DEFAULT_RATE_HZ = 50.0
@@ -51,6 +57,8 @@ VIEW_TOPICS = (STATE_TOPIC, COMMAND_TOPIC, *CONTROLLER_STATE_TOPICS, TRAJECTORY_
 #: Those passed at most ``rate_hz`` times a second (the loop's 1 kHz streams).
 THROTTLED_TOPICS = (STATE_TOPIC, COMMAND_TOPIC, *CONTROLLER_STATE_TOPICS)
 _RESEND_S = 1.0   # latched messages are sent again this often (clients joining late)
+#: Seconds the view waits for the recorder's display relay before it reads the streams.
+RELAY_GRACE_S = 3.0
 
 
 def _import_foxglove():
@@ -77,8 +85,10 @@ class FoxgloveViewNode(Node):
         port = self._declare('port', DEFAULT_PORT)
         host = self._declare('host', '127.0.0.1')
         rate = float(self._declare('rate_hz', DEFAULT_RATE_HZ))
-        if not 0 <= port <= 65535 or not rate > 0:
-            raise StartupError(f'port must be 0..65535 and rate_hz > 0; got {port}, {rate:g}')
+        source = self._declare('source', 'auto')
+        if not 0 <= port <= 65535 or not rate > 0 or source not in ('auto', 'direct'):
+            raise StartupError(f'port must be 0..65535, rate_hz > 0 and source auto or '
+                               f'direct; got {port}, {rate:g}, {source!r}')
         foxglove = _import_foxglove()
         ts, msgdef = _schemas()
         self._ts, self._lock = ts, threading.Lock()
@@ -97,10 +107,15 @@ class FoxgloveViewNode(Node):
         latched = [self.resolve_topic_name(t) for t in TRANSIENT_LOCAL_TOPICS]
         self._latched_topics = {TF_STATIC_TOPIC, *latched}
         self._server = self._start_server(foxglove, host, port)
+        self._rate, self._subs = rate, {}   # view topic -> (source topic, subscription)
         for name in VIEW_TOPICS:
-            self._subscribe(name, rate)
+            relayed = source == 'auto' and name in DISPLAY_TOPICS
+            self._subscribe(name, DISPLAY_TOPICS[name] if relayed else name)
         self._kin = self._kinematics()   # /tf_static at once (the package's URDF till then)
         self.create_timer(_RESEND_S, self._resend)
+        if source == 'auto':
+            self._grace_end = time.monotonic() + RELAY_GRACE_S
+            self.create_timer(1.0, self._follow_relay)
         self.get_logger().info(f'Foxglove live view on ws://{host}:{self._server.port} '
                                f'({rate:g} Hz per loop topic)')
 
@@ -121,8 +136,21 @@ class FoxgloveViewNode(Node):
             raise StartupError(f'cannot serve the live view on {host}:{port} ({exc}); '
                                'choose another port') from None
 
-    def _subscribe(self, name, rate):
-        topic = self.resolve_topic_name(name)
+    def _follow_relay(self):
+        """Read the recorder's display copy of a stream while it has a publisher, else it."""
+        if time.monotonic() < self._grace_end:
+            return
+        for name, shown in DISPLAY_TOPICS.items():
+            want = shown if self.count_publishers(self.resolve_topic_name(shown)) else name
+            if want != self._subs[name][0]:
+                self.destroy_subscription(self._subs[name][1])
+                self._subscribe(name, want)
+                self.get_logger().info(f'{self.resolve_topic_name(name)} from '
+                                       f'{self.resolve_topic_name(want)}')
+
+    def _subscribe(self, name, source):
+        """Forward view topic ``name``, read from topic ``source`` (itself or its relay)."""
+        rate, topic = self._rate, self.resolve_topic_name(name)
         chan = self._channels[topic]
         latched = name in TRANSIENT_LOCAL_TOPICS
         qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
@@ -144,9 +172,9 @@ class FoxgloveViewNode(Node):
                 self._urdf, self._kin = bytes(raw), None
             if is_state:
                 self._publish_tf(bytes(raw))
-        pkg, kind, cls = TOPIC_TYPES[name].split('/')
-        msg_class = getattr(importlib.import_module(f'{pkg}.{kind}'), cls)
-        self.create_subscription(msg_class, topic, on_raw, qos, raw=True)
+        sub = self.create_subscription(message_class(TOPIC_TYPES[name]),
+                                       self.resolve_topic_name(source), on_raw, qos, raw=True)
+        self._subs[name] = (source, sub)
 
     def _kinematics(self):
         """Parse the URDF (received, else the package's) and publish /tf_static."""

@@ -14,7 +14,10 @@ state the recorder's writer computes each moving link's transform (the URDF of t
 ``robot_description``, else the package's) and writes ``/tf`` (``tf2_msgs/msg/TFMessage``,
 stamped with the state's stamp, log time the state's), and ``/tf_static`` once for the fixed
 joints, as robot_state_publisher would publish them. This runs in the recorder's process at
-its flush (`puma_fuzzy_ctc.bags.tf.TfWriter`), never in the plant or the controller.
+its flush (`puma_fuzzy_ctc.bags.tf.TfWriter`), never in the plant or the controller. The
+recorder also passes the states and commands on at ``display_rate_hz`` (50) on
+``display/...`` for the live view (`puma_fuzzy_ctc.nodes.display_relay`), so a viewer adds
+no reader to the 1 kHz streams.
 
 The controller's parameters (mode, gains, rules, joints, joint mapping: every parameter it
 has) are stored with the run: once the controller's standard parameter services answer, the
@@ -58,11 +61,12 @@ from puma_fuzzy_ctc.bags.tf import TfWriter
 from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.graph.schema import EXECUTORS
 from puma_fuzzy_ctc.nodes.convert import diagnostic_array
+from puma_fuzzy_ctc.nodes.display_relay import display_relays
 from puma_fuzzy_ctc.nodes.parameter_fetch import ParameterFetch as _ParameterFetch
 from puma_fuzzy_ctc.nodes.parameters import _short
 from puma_fuzzy_ctc.nodes.spin import make_executor
 
-from puma_fuzzy_ctc.wire import (DIAGNOSTICS_TOPIC, RECORDER_STATS_KEY,
+from puma_fuzzy_ctc.wire import (DIAGNOSTICS_TOPIC, DISPLAY_RATE_HZ, RECORDER_STATS_KEY,
                                  ROBOT_DESCRIPTION_TOPIC, STATE_TOPIC, TOPIC_TYPES,
                                  TRANSIENT_LOCAL_TOPICS)
 
@@ -123,6 +127,9 @@ class RecorderNode(Node):
         self._tf_topics = {self.resolve_topic_name(STATE_TOPIC): self._tf_state,
                            self.resolve_topic_name(ROBOT_DESCRIPTION_TOPIC):
                                lambda _t, raw: self._tf.description(raw)}
+        # the live view reads these 50 Hz copies, not the 1 kHz streams (display_relay.py)
+        self._relays = display_relays(self, float(self._declare('display_rate_hz',
+                                                                DISPLAY_RATE_HZ)))
         self._sim = self.get_parameter('use_sim_time').value
         self._sim_now = [None]
         self._subs = {}    # topic -> (subscription, reliability, durability)
@@ -165,6 +172,12 @@ class RecorderNode(Node):
             def writer_write(conn, log_time, raw):
                 plain_write(conn, log_time, raw)
                 also(log_time, raw)
+        if topic in self._relays:
+            relay, recorded_write = self._relays[topic], writer_write
+
+            def writer_write(conn, log_time, raw):
+                recorded_write(conn, log_time, raw)
+                relay(raw)
         if not self._sim:
             return writer_write
         sim_now, is_clock, clock = self._sim_now, topic == '/clock', self.get_clock()

@@ -34,7 +34,7 @@ import numpy as np
 from puma_fuzzy_ctc.bags.tf import TF_EVERY
 from puma_fuzzy_ctc.model.kinematics import Kinematics
 from puma_fuzzy_ctc.model.urdf import urdf_file
-from puma_fuzzy_ctc.nodes.foxglove_view import DEFAULT_RATE_HZ, VIEW_TOPICS
+from puma_fuzzy_ctc.nodes.foxglove_view import DEFAULT_RATE_HZ, RELAY_GRACE_S, VIEW_TOPICS
 from puma_fuzzy_ctc.wire import TF_STATIC_TOPIC, TF_TOPIC, TF_TYPE, TOPIC_TYPES, resolve
 
 HERE = Path(__file__).resolve().parent
@@ -228,3 +228,52 @@ def test_view_advertises_and_streams_states_and_tf(procs, domain_id):
     assert desc and ts.deserialize_cdr(desc[0][1], 'std_msgs/msg/String').data == (
         urdf_file().read_text())
     assert got[TF_STATIC_TOPIC] and got['/diagnostics']
+
+
+def _subscriber_nodes(probe, topic):
+    return {i.node_name for i in probe.node.get_subscriptions_info_by_topic(topic)}
+
+
+def test_beside_a_recorder_the_view_reads_its_display_copies_not_the_1khz_streams(
+        tmp_path, procs, domain_id, monkeypatch):
+    """
+    With a recorder running the view takes the states from its 50 Hz relay.
+
+    The view's reader is on ``/display/joint_states`` and none of its readers is on
+    ``/joint_states`` or the command topic, while the client still receives the states
+    (the relay's bytes: a state the stand-in published) and /tf at the throttle's rate.
+    """
+    from harness import Probe
+    from rosbags.typesys import Stores, get_typestore
+    from puma_fuzzy_ctc.wire import COMMAND_TOPIC, DISPLAY_TOPICS
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    port = _free_port()
+    _start(procs, domain_id, RECORDER + ['--ros-args', '-p', f'output:={tmp_path / "bag"}',
+                                         '-p', 'controller_node:=""'])
+    _start(procs, domain_id, [sys.executable, str(HERE / '_view_publisher.py')])
+    view = _start(procs, domain_id, VIEW + ['--ros-args', '-p', f'port:={port}'])
+    shown = resolve(DISPLAY_TOPICS['joint_states'])
+    with _connect(port, view) as ws:
+        channels = _advertised(ws, {'/joint_states', TF_TOPIC})
+        subs = {0: '/joint_states', 1: TF_TOPIC}
+        ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+            {'id': k, 'channelId': channels[topic]['id']} for k, topic in subs.items()]}))
+        got = _collect(ws, subs, time.monotonic() + 60)
+        peer = Probe(domain_id, monkeypatch, listen=False)
+        try:
+            # the view checks the relay every second after its grace: judge after both
+            peer.spin(RELAY_GRACE_S + 2.0)
+            on_relay = 'foxglove_view' in _subscriber_nodes(peer, shown)
+            on_streams = {t: 'foxglove_view' in _subscriber_nodes(peer, resolve(t))
+                          for t in ('joint_states', COMMAND_TOPIC)}
+        finally:
+            peer.close()
+    view.send_signal(signal.SIGINT)
+    assert view.wait(timeout=30) == 0
+    assert on_relay and not any(on_streams.values()), (on_relay, on_streams)
+    states = got['/joint_states']
+    assert states and got[TF_TOPIC]
+    ok, count = _rate_bounded(states, WINDOW_S)
+    assert ok, f'{count} messages in {WINDOW_S} s, throttle {DEFAULT_RATE_HZ} Hz'
+    msg = ts.deserialize_cdr(states[-1][1], 'sensor_msgs/msg/JointState')
+    assert list(msg.name) == ['joint_1', 'joint_2', 'joint_3'] and msg.position[1] == -0.5
