@@ -116,3 +116,26 @@ def test_open_box_sentences_match_the_json():
                      ('step', 'uncertain', 1, 'pd', '<', 'lyapunov')}
     assert sum(len(p) for c in data['verdicts'].values() for links in c.values()
                for p in links) == 72
+
+
+def test_open_box_36x20_sentences_match_the_json():
+    # docs/tuning.md "Open boxes at 36 x 20": lyapunov alone still at a bound (seed 1's
+    # link-3 Kp at its lower bound), and the 18 verdicts that are not ties
+    data = json.loads((DOCS / 'paper_study_open_36x20' / 'table2.json').read_text())
+    at_bound = {m for m, e in data['modes'].items() if e['boxes'][-1]['any_at_bound']}
+    assert at_bound == {'lyapunov'}
+    assert data['modes']['lyapunov']['gains']['1']['at_bound']['kp'] == [None, None, 'low']
+    step = {(2, 'pd', 'lyapunov'), (2, 'flc', 'lyapunov'), (2, 'fgs', 'lyapunov'),
+            (3, 'pd', 'lyapunov')}
+    ramp = {(3, 'flc', 'pd'), (3, 'lyapunov', 'pd'), (1, 'lyapunov', 'fgs'),
+            (3, 'lyapunov', 'fgs'), (2, 'flc', 'fgs')}
+    expected = {(sc, case, j, low, high) for case in ('nominal', 'uncertain')
+                for sc, pairs in (('step', step), ('ramp', ramp)) for j, low, high in pairs}
+    found = {(sc, case, j + 1) + ((v['a'], v['b']) if v['verdict'] == '<' else (v['b'], v['a']))
+             for sc, cases in data['verdicts'].items() for case, links in cases.items()
+             for j, pairs in enumerate(links) for v in pairs if v['verdict'] != '~'}
+    assert found == expected
+    assert sum(len(p) for c in data['verdicts'].values() for links in c.values()
+               for p in links) == 72
+    # "Lyapunov FLCTC is never first on the step"
+    assert not any(low == 'lyapunov' for sc, _, _, low, _ in found if sc == 'step')
