@@ -139,3 +139,19 @@ def test_open_box_36x20_sentences_match_the_json():
                for p in links) == 72
     # "Lyapunov FLCTC is never first on the step"
     assert not any(low == 'lyapunov' for sc, _, _, low, _ in found if sc == 'step')
+
+
+def test_open_box_64x30_sentences_match_the_json():
+    # docs/tuning.md "Open boxes at Table 2's budget": every box open, one verdict not a tie
+    data = json.loads((DOCS / 'paper_study_open_64x30' / 'table2.json').read_text())
+    assert data['settings']['population'] == 64 and data['settings']['generations'] == 30
+    for mode, entry in data['modes'].items():
+        assert not entry['boxes'][-1]['any_at_bound'], mode
+        assert not any(f for g in entry['gains'].values() for fl in g['at_bound'].values()
+                       for f in fl), mode
+    found = {(sc, case, j + 1, v['a'], v['verdict'], v['b'])
+             for sc, cases in data['verdicts'].items() for case, links in cases.items()
+             for j, pairs in enumerate(links) for v in pairs if v['verdict'] != '~'}
+    assert found == {('step', 'uncertain', 2, 'lyapunov', '>', 'fgs')}
+    assert sum(len(p) for c in data['verdicts'].values() for links in c.values()
+               for p in links) == 72
