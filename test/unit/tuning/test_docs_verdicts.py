@@ -104,7 +104,18 @@ def test_heldout_sentences_match_the_json():
 def test_open_box_sentences_match_the_json():
     # docs/tuning.md "Open boxes": no gain of the last round at a bound; the only verdicts
     # that are not ties are pd < lyapunov on step link 1, nominal and uncertain
-    data = json.loads((DOCS / 'paper_study_open' / 'table2.json').read_text())
+    _, found = _open_study('paper_study_open')
+    assert found == {('step', 'nominal', 1, 'pd', '<', 'lyapunov'),
+                     ('step', 'uncertain', 1, 'pd', '<', 'lyapunov')}
+
+
+def _open_study(name):
+    """
+    Return (data, verdicts that are not ties) of docs/<name>/table2.json.
+
+    Checked on the way: no gain of the last round at a bound, 72 verdicts in all.
+    """
+    data = json.loads((DOCS / name / 'table2.json').read_text())
     for mode, entry in data['modes'].items():
         assert not entry['boxes'][-1]['any_at_bound'], mode
         assert not any(f for g in entry['gains'].values() for fl in g['at_bound'].values()
@@ -112,10 +123,9 @@ def test_open_box_sentences_match_the_json():
     found = {(sc, case, j + 1, v['a'], v['verdict'], v['b'])
              for sc, cases in data['verdicts'].items() for case, links in cases.items()
              for j, pairs in enumerate(links) for v in pairs if v['verdict'] != '~'}
-    assert found == {('step', 'nominal', 1, 'pd', '<', 'lyapunov'),
-                     ('step', 'uncertain', 1, 'pd', '<', 'lyapunov')}
     assert sum(len(p) for c in data['verdicts'].values() for links in c.values()
                for p in links) == 72
+    return data, found
 
 
 def test_open_box_36x20_sentences_match_the_json():
@@ -143,15 +153,6 @@ def test_open_box_36x20_sentences_match_the_json():
 
 def test_open_box_64x30_sentences_match_the_json():
     # docs/tuning.md "Open boxes at Table 2's budget": every box open, one verdict not a tie
-    data = json.loads((DOCS / 'paper_study_open_64x30' / 'table2.json').read_text())
+    data, found = _open_study('paper_study_open_64x30')
     assert data['settings']['population'] == 64 and data['settings']['generations'] == 30
-    for mode, entry in data['modes'].items():
-        assert not entry['boxes'][-1]['any_at_bound'], mode
-        assert not any(f for g in entry['gains'].values() for fl in g['at_bound'].values()
-                       for f in fl), mode
-    found = {(sc, case, j + 1, v['a'], v['verdict'], v['b'])
-             for sc, cases in data['verdicts'].items() for case, links in cases.items()
-             for j, pairs in enumerate(links) for v in pairs if v['verdict'] != '~'}
     assert found == {('step', 'uncertain', 2, 'lyapunov', '>', 'fgs')}
-    assert sum(len(p) for c in data['verdicts'].values() for links in c.values()
-               for p in links) == 72
