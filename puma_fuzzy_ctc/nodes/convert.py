@@ -2,8 +2,11 @@
 Conversions between the core's objects and ROS messages.
 
 Trajectories (`puma_fuzzy_ctc.control.reference.Reference` <-> JointTrajectory), stamps,
-and diagnostics (the one-status DiagnosticArray every node publishes on ``/diagnostics``).
+diagnostics (the one-status DiagnosticArray every node publishes on ``/diagnostics``), and
+the message class of a type name.
 """
+
+import importlib
 
 import numpy as np
 from builtin_interfaces.msg import Duration
@@ -15,7 +18,13 @@ from puma_fuzzy_ctc.bags.codec import encode_diagnostic_array
 from puma_fuzzy_ctc.wire import status_name
 
 __all__ = ['reference_to_trajectory', 'trajectory_to_reference', 'stamp_ns',
-           'diagnostic_array', 'hardware_id']
+           'diagnostic_array', 'hardware_id', 'message_class']
+
+
+def message_class(msgtype):
+    """Return the rclpy message class of ``'pkg/msg/Name'``."""
+    pkg, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
 
 
 def stamp_ns(stamp):

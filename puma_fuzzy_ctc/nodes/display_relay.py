@@ -10,14 +10,13 @@ effort, depth 1), and the live view reads those while they have a publisher. The
 ``display_rate_hz`` parameter sets the rate (0: no relay).
 """
 
-import importlib
-
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from puma_fuzzy_ctc.nodes.convert import message_class
 from puma_fuzzy_ctc.nodes.throttle import Throttle
 from puma_fuzzy_ctc.wire import DISPLAY_TOPICS, TOPIC_TYPES
 
-__all__ = ['display_qos', 'display_relays', 'message_class']
+__all__ = ['display_qos', 'display_relays']
 
 
 def display_qos():
@@ -25,12 +24,6 @@ def display_qos():
     return QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
-
-
-def message_class(msgtype):
-    """Return the rclpy message class of ``'pkg/msg/Name'``."""
-    pkg, kind, name = msgtype.split('/')
-    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
 
 
 def display_relays(node, rate_hz):

@@ -38,7 +38,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.nodes.parameters import StartupError
-from puma_fuzzy_ctc.nodes.display_relay import message_class
+from puma_fuzzy_ctc.nodes.convert import message_class
 from puma_fuzzy_ctc.nodes.spin import main_for
 from puma_fuzzy_ctc.nodes.throttle import Throttle
 from puma_fuzzy_ctc.wire import (COMMAND_TOPIC, CONTROLLER_STATE_TOPICS, DIAGNOSTICS_TOPIC,

@@ -39,7 +39,6 @@ quarter of the CPU of ``single_threaded``, which gives every message its sequenc
 ``controller_node`` (whose parameters to store; empty: none).
 """
 
-import importlib
 import json
 import signal
 import struct
@@ -60,7 +59,7 @@ from puma_fuzzy_ctc.bags.runs import CONTROLLER_PARAMETERS
 from puma_fuzzy_ctc.bags.tf import TfWriter
 from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.graph.schema import EXECUTORS
-from puma_fuzzy_ctc.nodes.convert import diagnostic_array
+from puma_fuzzy_ctc.nodes.convert import diagnostic_array, message_class
 from puma_fuzzy_ctc.nodes.display_relay import display_relays
 from puma_fuzzy_ctc.nodes.parameter_fetch import ParameterFetch as _ParameterFetch
 from puma_fuzzy_ctc.nodes.parameters import _short
@@ -81,11 +80,6 @@ _TF_BATCH = 100   # states kept for /tf at most before they are written (flush_p
 def _package_urdf():
     from puma_fuzzy_ctc.model.urdf import urdf_file
     return urdf_file().read_text()
-
-
-def _msg_class(msgtype):
-    pkg, kind, name = msgtype.split('/')
-    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
 
 
 class RecorderNode(Node):
@@ -194,7 +188,7 @@ class RecorderNode(Node):
 
     def _subscribe(self, topic, msgtype, qos):
         try:
-            cls = _msg_class(msgtype)
+            cls = message_class(msgtype)
             if topic not in self._conns:
                 self._conns[topic] = self._writer.add_connection(
                     topic, msgtype, typestore=self._typestore,
