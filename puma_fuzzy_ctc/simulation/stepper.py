@@ -93,8 +93,10 @@ class Plant:
         self._queue = np.zeros((drive.delay + 1, 3))
         self._queued = 0
         if self.engine is not None:     # damping and ranges are the model's: recompile
-            self._mj = self.engine.model(self.params, drive, self.dt, self.substeps)
-            self._mj_data = self.engine.mujoco.MjData(self._mj)
+            model = self.engine.model(self.params, drive, self.dt, self.substeps)
+            # one attribute: the plant node's tick thread never sees a model with the
+            # data of another (set_drive runs in its parameter callback)
+            self._mj = (model, self.engine.mujoco.MjData(model))
 
     @property
     def q(self):
@@ -181,8 +183,9 @@ class Plant:
             return drive_tick(x, self._tau, hold, self.params, self._d, self.dt,
                               self.substeps, x_new, applied, events)
         drive_torque(x, self._tau, hold, self.params, self._d, applied, events)
-        return self.engine._step(self._mj, self._mj_data, x, applied, self._d,
-                                 self.drive.has_friction, self.substeps, x_new, events)
+        model, data = self._mj
+        return self.engine._step(model, data, x, applied, self._d, self.drive.has_friction,
+                                 self.substeps, x_new, events)
 
     def _advance(self, hold):
         ok = self._tick(self._x, hold, self._xn, self.applied, self._events)
