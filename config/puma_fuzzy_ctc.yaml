@@ -25,6 +25,10 @@
     hold_kp: [400.0, 700.0, 120.0]   # N m/rad
     hold_kd: [80.0, 140.0, 24.0]     # N m s/rad
     lockstep_timeout: 1.0      # s of wall time per step before the safe reaction
+    # lockstep: run at most this many steps ahead of the recorder's progress
+    # (recorder/progress), within the writers' 100 samples; 0: never wait (docs/bags.md)
+    lockstep_pace_lead: 60
+    lockstep_pace_timeout: 2.0 # s of wall time waiting for the recorder, then step anyway
     # drive: a drive with a watchdog (above); forward: ros2_control's effort controller
     # (last command for ever, no brake, zero on deactivation; docs/ros.md)
     command_semantics: drive
@@ -97,3 +101,6 @@
 /**/recorder:
   ros__parameters:
     flush_period: 0.2
+    # lockstep: report the bag's progress every so many steps (recorder/progress), fewer
+    # than the plant's lockstep_pace_lead; 0: no reports, the plant never waits
+    progress_every: 20

@@ -23,7 +23,8 @@ __all__ = ['DEFAULT_JOINTS', 'DEFAULT_EFFORT_CONTROLLER', 'UR_EFFORT_CONTROLLER'
            'CONTROLLER_STATE_PARTS', 'CONTROLLER_STATE_TOPICS',
            'CLOCK_TOPIC', 'ROSOUT_TOPIC', 'PARAMETER_EVENTS_TOPIC', 'STATE_TYPE',
            'COMMAND_TYPE', 'TRAJECTORY_TYPE', 'DIAGNOSTICS_TYPE', 'TOPIC_TYPES',
-           'TRANSIENT_LOCAL_TOPICS', 'DISPLAY_TOPICS', 'DISPLAY_RATE_HZ', 'PLANT_STATUS',
+           'TRANSIENT_LOCAL_TOPICS', 'DISPLAY_TOPICS', 'DISPLAY_RATE_HZ', 'PROGRESS_TOPIC',
+           'PROGRESS_TYPE', 'PLANT_STATUS',
            'CONTROLLER_STATUS', 'RECORDER_STATUS',
            'RECORDER_STATS_KEY', 'STAMP_TAG_PREFIX', 'command_topic', 'status_name', 'resolve',
            'stamp_tag', 'parse_stamp_tag']
@@ -91,6 +92,10 @@ TRANSIENT_LOCAL_TOPICS = (TRAJECTORY_TOPIC, ROBOT_DESCRIPTION_TOPIC, ROSOUT_TOPI
 #: which the live view reads instead of the streams themselves, and their rate.
 DISPLAY_TOPICS = {STATE_TOPIC: f'display/{STATE_TOPIC}', COMMAND_TOPIC: f'display/{COMMAND_TOPIC}'}
 DISPLAY_RATE_HZ = 50.0
+#: Lockstep: the stamp up to which the recorder has written the states, commands and /clock
+#: (``builtin_interfaces/Time``), which a lockstep plant waits for (docs/bags.md, Pacing).
+PROGRESS_TOPIC = 'recorder/progress'
+PROGRESS_TYPE = 'builtin_interfaces/msg/Time'
 
 
 def status_name(node, task):

@@ -2,18 +2,26 @@
 The recording format: what the recorder writes besides the messages (no rclpy).
 
 `check_output_path` (a new bag directory), `TopicLoss` (the per-topic loss accounting that
-goes into the bag's ``custom_data`` under `wire.RECORDER_STATS_KEY`) and `qos_to_bag` (the
-publishers' offered QoS, stored per topic so that ``ros2 bag play`` re-offers them). Kept
+goes into the bag's ``custom_data`` under `wire.RECORDER_STATS_KEY`), `qos_to_bag` (the
+publishers' offered QoS, stored per topic so that ``ros2 bag play`` re-offers them) and
+`RecordedProgress` (how far a lockstep run is in the bag, which paces the plant). Kept
 apart from `puma_fuzzy_ctc.nodes.recorder` so the format is defined without rclpy.
 """
 
 import os
+import struct
 from pathlib import Path
 
+from puma_fuzzy_ctc.bags.codec import CdrError, decode_float64_multi_array
 from puma_fuzzy_ctc.errors import BagError
-from puma_fuzzy_ctc.wire import TOPIC_TYPES
+from puma_fuzzy_ctc.wire import TOPIC_TYPES, parse_stamp_tag
 
-__all__ = ['DEFAULT_TOPICS', 'check_output_path', 'TopicLoss', 'qos_to_bag']
+__all__ = ['DEFAULT_TOPICS', 'check_output_path', 'TopicLoss', 'qos_to_bag',
+           'RecordedProgress', 'header_stamp', 'command_stamp']
+
+#: A header's stamp (int32 sec, uint32 nanosec) right after the CDR encapsulation header:
+#: ``sensor_msgs/JointState`` and ``rosgraph_msgs/Clock`` start with it.
+_STAMP = struct.Struct('<iI')
 
 #: Topics the recorder records by default (those of `wire.TOPIC_TYPES`).
 DEFAULT_TOPICS = tuple(TOPIC_TYPES)
@@ -123,3 +131,67 @@ def qos_to_bag(qos):
                QosDurability[qos.durability.name], tm(qos.deadline), tm(qos.lifespan),
                QosLiveliness[qos.liveliness.name], tm(qos.liveliness_lease_duration),
                qos.avoid_ros_namespace_conventions)
+
+
+def header_stamp(raw):
+    """Return the stamp (int ns) a JointState's or a Clock's bytes start with, or None."""
+    if len(raw) < 12:
+        return None
+    sec, nanosec = _STAMP.unpack_from(raw, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def command_stamp(raw):
+    """Return the state stamp (int ns) a command's layout label names, or None."""
+    try:
+        _, label = decode_float64_multi_array(raw)
+    except CdrError:
+        return None
+    return parse_stamp_tag(label) if label is not None else None
+
+
+class RecordedProgress:
+    """
+    How far a lockstep run is in the bag: the stamp up to which every followed stream is.
+
+    The recorder feeds it the bytes of every state, command and /clock it has written
+    (`note`); the progress is the smallest of the streams' latest stamps (a state's and
+    /clock's own, a command's the state its label names; an unlabelled command, or a
+    stream not seen yet, does not count). `note` returns the progress whenever it has
+    advanced ``every`` steps since the last one it returned (the recorder publishes it,
+    and the plant's `simulation.command_watch.RecorderPace` waits for it), else None; a
+    step is the shortest interval seen between two states of ``step_topic``.
+
+    With ``every`` below the plant's lead (in steps) a report cannot stall the run: a
+    waiting plant has published every stream up to its last state, so once the recorder
+    has written them the progress is a whole lead ahead of the last report.
+    """
+
+    def __init__(self, streams, every, step_topic):
+        """``streams`` maps topic -> stamp reader (`header_stamp` or `command_stamp`)."""
+        self.streams = dict(streams)
+        self.every = int(every)
+        self.step_topic = step_topic
+        self.step_ns = None
+        self.latest = {}
+        self.reported = None
+
+    def note(self, topic, raw):
+        """Account for one written message of ``topic``; return a progress to report or None."""
+        stamp = self.streams[topic](raw)
+        if stamp is None:
+            return None
+        latest = self.latest
+        last = latest.get(topic)
+        if last is not None and stamp <= last:
+            return None
+        latest[topic] = stamp
+        if topic == self.step_topic and last is not None:
+            step = stamp - last
+            self.step_ns = step if self.step_ns is None else min(self.step_ns, step)
+        progress = min(latest.values())
+        if self.reported is not None and (
+                self.step_ns is None or progress - self.reported < self.every * self.step_ns):
+            return None
+        self.reported = progress
+        return progress

@@ -26,7 +26,7 @@ __all__ = ['check_params_file', 'node_parameters', 'RECORDER_PARAMETERS']
 
 #: the recorder's parameters (nodes/recorder.py declares them one by one)
 RECORDER_PARAMETERS = ('output', 'topics', 'discover', 'flush_period', 'qos_depth',
-                       'executor', 'controller_node', 'display_rate_hz')
+                       'executor', 'controller_node', 'display_rate_hz', 'progress_every')
 
 #: what rclpy declares in every node, and its per-topic QoS overrides (a prefix)
 _RCLPY_PARAMETERS = ('use_sim_time', 'start_type_description_service')

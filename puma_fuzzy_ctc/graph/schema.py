@@ -81,6 +81,8 @@ class PlantConfig(SchemaConfig):
     initial_velocity: tuple = (0.0, 0.0, 0.0)
     command_timeout: float = 0.02
     lockstep_timeout: float = 1.0
+    lockstep_pace_lead: int = 60
+    lockstep_pace_timeout: float = 2.0
     command_semantics: str = 'drive'
     pause_states: bool = False
     torque_limits: tuple = TORQUE_LIMITS
@@ -127,6 +129,13 @@ class PlantConfig(SchemaConfig):
                   'replaced by the safe reaction (brake and hold)', low=1e-4, high=10.0),
         ParamSpec('lockstep_timeout', 1.0, 'lockstep: wall time (s) to wait for the command '
                   'of the last state before stepping with the safe reaction', low=1e-3,
+                  high=60.0),
+        ParamSpec('lockstep_pace_lead', 60, 'lockstep: steps the plant may run ahead of the '
+                  'recorder\'s progress (recorder/progress) before it waits, fewer than the '
+                  'writers keep (100) and more than the recorder\'s progress_every (20); '
+                  '0: never waits', low=0, high=90),
+        ParamSpec('lockstep_pace_timeout', 2.0, 'lockstep: wall time (s) to wait for the '
+                  'recorder before stepping anyway (counted as pace_timeouts)', low=1e-3,
                   high=60.0),
         ParamSpec('command_semantics', 'drive', 'drive: the safe reaction; forward: ros2_control'
                   '\'s effort controller (docs/ros.md)', choices=('drive', 'forward'),

@@ -25,7 +25,10 @@ activates as soon as the condition holds. Clocks (``clock`` parameter):
   their states (the record has every step; none of them counts as fresh).
 * ``lockstep``: publishes ``/clock``; advances one step only when the command computed for
   its last state arrives (commands name that state's stamp in their layout label), or when
-  ``lockstep_timeout`` expires, which it counts.
+  ``lockstep_timeout`` expires, which it counts. With a recorder reporting its progress
+  (``recorder/progress``) it runs at most ``lockstep_pace_lead`` steps ahead of the bag,
+  else it waits (at most ``lockstep_pace_timeout``): nothing else paces a lockstep run,
+  and the writers keep 100 samples (`puma_fuzzy_ctc.simulation.command_watch.RecorderPace`).
 
 This node converts messages and keeps time; what it does with a command (validity,
 freshness, timeout, catch-up, hold, the counts) is decided by
@@ -58,10 +61,12 @@ from std_msgs.msg import Float64MultiArray
 
 from puma_fuzzy_ctc.graph.schema import PlantConfig
 
-from puma_fuzzy_ctc.wire import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, STATE_TOPIC,
+from builtin_interfaces.msg import Time
+
+from puma_fuzzy_ctc.wire import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, PROGRESS_TOPIC, STATE_TOPIC,
                                  command_topic)
 from puma_fuzzy_ctc.model.params import load_parameter_set
-from puma_fuzzy_ctc.simulation.command_watch import CommandWatch
+from puma_fuzzy_ctc.simulation.command_watch import CommandWatch, RecorderPace
 from puma_fuzzy_ctc.simulation.drive import Drive, Plant
 from puma_fuzzy_ctc.nodes.plant_io import PlantIO
 from puma_fuzzy_ctc.nodes.qos import (AdaptiveSubscription, PolledSubscription, latest_qos,
@@ -92,6 +97,7 @@ class PlantNode(PlantIO, ManagedNode):
     def __init__(self):
         super().__init__('plant')
         self._plant = self._pub = self._clock_pub = self._cmd_sub = self._loop = None
+        self._progress_sub = None
         self._entities = []        # what configure created: (destroy method, entity)
         self.started = self.finished = self.diverged = False
         self._t_start = self._t_end = None
@@ -99,6 +105,7 @@ class PlantNode(PlantIO, ManagedNode):
         self.n = {'cycles': 0}
         # what is done with the commands (freshness, timeout, catch-up, hold) and its counts
         self._watch = CommandWatch(1, 1)
+        self._pace = RecorderPace()   # lockstep: how far ahead of the recorder's bag
         self._paused = False       # pause_states: the test hook of a stalled state stream
         self._fault = None         # forward: why the effort controller must deactivate
         self.init_io()
@@ -132,6 +139,9 @@ class PlantNode(PlantIO, ManagedNode):
         self._forward = c.command_semantics == 'forward'
         self._watch.configure(self._dt_ns, int(c.command_timeout * _NS), held=self._forward)
         self._watch.reset(0)
+        self._pace.configure(c.lockstep_pace_lead * self._dt_ns if self._lockstep else 0,
+                             int(c.lockstep_pace_timeout * _NS))
+        self._pace.reset()
         self._paused = c.pause_states
         # states, commands and /clock go out and come in as CDR bytes (bags/codec.py)
         self._encoder = JointStateEncoder(list(c.joints))
@@ -179,6 +189,9 @@ class PlantNode(PlantIO, ManagedNode):
         if self._lockstep:
             self._entities.append((timer, self.create_timer(
                 min(c.lockstep_timeout / 4, 0.05), self._watchdog, clock=self._steady)))
+            self._progress_sub = self.create_subscription(Time, PROGRESS_TOPIC,
+                                                          self._on_progress, latest_qos())
+            self._entities.append((sub, self._progress_sub))
         else:  # the tick on its own thread, absolute deadlines (nodes/ticker.py)
             sys.setswitchinterval(SWITCH_INTERVAL_S)
             self._loop = DeadlineLoop(self._dt_ns, self._tick, 'plant_tick').start()
@@ -191,7 +204,7 @@ class PlantNode(PlantIO, ManagedNode):
         for destroy, entity in self._entities:
             destroy(entity)
         self._entities = []
-        self._pub = self._clock_pub = self._cmd_sub = None
+        self._pub = self._clock_pub = self._cmd_sub = self._progress_sub = None
         self._plant = None
         self.started = False
 
@@ -223,6 +236,8 @@ class PlantNode(PlantIO, ManagedNode):
             stamp = 0 if self._lockstep else self._now()
             self._t0 = stamp
             self._watch.reset(time.time_ns())  # commands sent before this are old
+            if self._lockstep and self._progress_sub.get_publisher_count() > 0:
+                self._pace.report(stamp - 1)   # a recorder is there and has nothing yet
             self._align(0)
             self._publish_state(stamp, self._plant.gravity())
         elif self._lockstep:
@@ -265,6 +280,8 @@ class PlantNode(PlantIO, ManagedNode):
             return
         self._watch.configure(self._dt_ns, int(new.command_timeout * _NS), self._forward)
         self._lock_timeout_ns = int(new.lockstep_timeout * _NS)
+        self._pace.configure(new.lockstep_pace_lead * self._dt_ns if self._lockstep else 0,
+                             int(new.lockstep_pace_timeout * _NS))
         self._plant.set_drive(_drive(new))
         if new.pause_states != self._paused:
             self._paused = new.pause_states
@@ -299,7 +316,13 @@ class PlantNode(PlantIO, ManagedNode):
                 return
 
     def _watchdog(self):
-        waited = time.perf_counter_ns() - self._last_pub
+        now = time.perf_counter_ns()
+        if self._pace.waiting:   # the controller answered; the recorder is behind
+            tau = self._pace.release(self._last_stamp, now)
+            if tau is not None and self.running:
+                self._step(tau, self._last_stamp + self._dt_ns)
+            return
+        waited = now - self._last_pub
         if self.running and self._watch.lockstep_timed_out(waited, self._lock_timeout_ns):
             self._step(None, self._last_stamp + self._dt_ns)
 

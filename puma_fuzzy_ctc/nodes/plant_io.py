@@ -92,7 +92,7 @@ class PlantIO:
                'command_semantics': self.config.command_semantics,
                'sim_time_s': plant.t if plant else 0.0, 'wall_time_s': wall, 'steps': steps,
                'running': self.running, 'finished': self.finished, 'diverged': self.diverged,
-               **self.n, **n,
+               **self.n, **n, **self._pace.n,
                'fresh_share': n['fresh'] / steps if steps else 0.0,
                'fresh_by_deadline_share': n['fresh_by_deadline'] / steps if steps else 0.0,
                # what the arm does now: the torque over the last tick, where it is
@@ -153,8 +153,18 @@ class PlantIO:
         self._warn_if_bad(bad)
         if tau is None or not self.running:
             return
-        self.h['lockstep_wait'].add(time.perf_counter_ns() - self._last_pub)
-        self._step(tau, self._last_stamp + self._dt_ns)
+        now = time.perf_counter_ns()
+        self.h['lockstep_wait'].add(now - self._last_pub)
+        # the recorder's pace: kept back while the bag is too far behind (_on_progress)
+        if self._pace.admit(tau, self._last_stamp, now) is not None:
+            self._step(tau, self._last_stamp + self._dt_ns)
+
+    def _on_progress(self, msg):
+        """Lockstep: the recorder's progress; step with a kept-back command once it may go."""
+        self._pace.report(msg.sec * 1_000_000_000 + msg.nanosec)
+        tau = self._pace.release(self._last_stamp, time.perf_counter_ns())
+        if tau is not None and self.running:
+            self._step(tau, self._last_stamp + self._dt_ns)
 
     def _take_command(self):
         """Realtime: take the newest command, if one came since the last tick."""

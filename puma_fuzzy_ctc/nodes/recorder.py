@@ -19,6 +19,13 @@ recorder also passes the states and commands on at ``display_rate_hz`` (50) on
 ``display/...`` for the live view (`puma_fuzzy_ctc.nodes.display_relay`), so a viewer adds
 no reader to the 1 kHz streams.
 
+In lockstep (``use_sim_time``) nothing but the round trip paces the plant, and a recorder
+kept off the CPU for 25 ms used to lose a burst from the writers' histories. So the
+recorder reports on ``recorder/progress`` (`wire.PROGRESS_TOPIC`) every ``progress_every``
+steps (20) the stamp up to which the states, commands and /clock are in the bag
+(`puma_fuzzy_ctc.bags.recording.RecordedProgress`), and the plant runs no more than its
+``lockstep_pace_lead`` ahead of it (docs/bags.md, Pacing).
+
 The controller's parameters (mode, gains, rules, joints, joint mapping: every parameter it
 has) are stored with the run: once the controller's standard parameter services answer, the
 recorder lists and gets them (``rcl_interfaces`` ListParameters and GetParameters, called
@@ -36,7 +43,8 @@ Parameters: ``output`` (new bag directory), ``topics`` (names to record; known r
 need no publisher to be subscribed), ``discover`` (also record topics that appear later),
 ``flush_period`` (s), ``qos_depth``, ``executor`` (``events``, the default, uses about a
 quarter of the CPU of ``single_threaded``, which gives every message its sequence number),
-``controller_node`` (whose parameters to store; empty: none).
+``controller_node`` (whose parameters to store; empty: none), ``display_rate_hz`` and
+``progress_every`` (0: off).
 """
 
 import json
@@ -55,6 +63,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from puma_fuzzy_ctc.bags import DEFAULT_TOPICS, BagError, TopicLoss, check_output_path, qos_to_bag
+from puma_fuzzy_ctc.bags.recording import RecordedProgress, command_stamp, header_stamp
 from puma_fuzzy_ctc.bags.runs import CONTROLLER_PARAMETERS
 from puma_fuzzy_ctc.bags.tf import TfWriter
 from puma_fuzzy_ctc.errors import UserError
@@ -65,7 +74,8 @@ from puma_fuzzy_ctc.nodes.parameter_fetch import ParameterFetch as _ParameterFet
 from puma_fuzzy_ctc.nodes.parameters import _short
 from puma_fuzzy_ctc.nodes.spin import make_executor
 
-from puma_fuzzy_ctc.wire import (DIAGNOSTICS_TOPIC, DISPLAY_RATE_HZ, RECORDER_STATS_KEY,
+from puma_fuzzy_ctc.wire import (CLOCK_TOPIC, COMMAND_TOPIC, DIAGNOSTICS_TOPIC,
+                                 DISPLAY_RATE_HZ, PROGRESS_TOPIC, RECORDER_STATS_KEY,
                                  ROBOT_DESCRIPTION_TOPIC, STATE_TOPIC, TOPIC_TYPES,
                                  TRANSIENT_LOCAL_TOPICS)
 
@@ -111,6 +121,11 @@ class RecorderNode(Node):
         self.events = self.executor_kind == 'events'
         target = self._declare('controller_node', 'controller')
         self._params = _ParameterFetch(self, self.resolve_topic_name(target)) if target else None
+        display_rate = self._non_negative('display_rate_hz', DISPLAY_RATE_HZ, 'display streams')
+        progress_every = self._declare('progress_every', 20)
+        if not isinstance(progress_every, int) or progress_every < 0:
+            raise BagError(f"parameter 'progress_every' must be an integer of at least 0 "
+                           f'(0: no progress reports); got {progress_every!r}')
         self.output = check_output_path(p)
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import Stores, get_typestore
@@ -122,10 +137,10 @@ class RecorderNode(Node):
                            self.resolve_topic_name(ROBOT_DESCRIPTION_TOPIC):
                                lambda _t, raw: self._tf.description(raw)}
         # the live view reads these 50 Hz copies, not the 1 kHz streams (display_relay.py)
-        self._relays = display_relays(self, float(self._declare('display_rate_hz',
-                                                                DISPLAY_RATE_HZ)))
+        self._relays = display_relays(self, display_rate)
         self._sim = self.get_parameter('use_sim_time').value
         self._sim_now = [None]
+        self._progress, self._paced = self._progress_report(progress_every)
         self._subs = {}    # topic -> (subscription, reliability, durability)
         self._stats = {}   # topic -> TopicLoss
         self._conns = {}   # topic -> rosbags connection
@@ -150,6 +165,39 @@ class RecorderNode(Node):
         except ParameterException as exc:
             raise BagError(_short(exc, name)) from None
 
+    def _non_negative(self, name, default, what):
+        """Declare a float parameter that must be >= 0 (0: no ``what``); a one-line error."""
+        value = float(self._declare(name, default))
+        if not value >= 0:   # a NaN too
+            raise BagError(f"parameter '{name}' must be at least 0 (0: no {what}); "
+                           f'got {value:g}')
+        return value
+
+    def _progress_report(self, every):
+        """
+        Lockstep (``use_sim_time``): report on `PROGRESS_TOPIC` how far the bag is.
+
+        Every ``every`` steps of states, commands and /clock written, the stamp up to which
+        all three are in the bag; the plant runs at most its ``lockstep_pace_lead`` steps
+        ahead of it (docs/bags.md, Pacing). Nothing in realtime or with ``every`` 0.
+        Returns ``(note(topic, raw), the topics it follows)``.
+        """
+        if not self._sim or every == 0:
+            return None, frozenset()
+        from builtin_interfaces.msg import Time
+        streams = {self.resolve_topic_name(STATE_TOPIC): header_stamp,
+                   self.resolve_topic_name(CLOCK_TOPIC): header_stamp,
+                   self.resolve_topic_name(COMMAND_TOPIC): command_stamp}
+        pub = self.create_publisher(Time, PROGRESS_TOPIC, 10)
+        progress = RecordedProgress(streams, every, self.resolve_topic_name(STATE_TOPIC))
+
+        def note(topic, raw):
+            stamp = progress.note(topic, raw)
+            if stamp is not None:
+                sec, nanosec = divmod(stamp, 1_000_000_000)
+                pub.publish(Time(sec=sec, nanosec=nanosec))
+        return note, frozenset(streams)
+
     def _default_qos(self, topic):
         tl = topic in self._latched
         return QoSProfile(depth=self.depth, history=HistoryPolicy.KEEP_LAST,
@@ -172,6 +220,12 @@ class RecorderNode(Node):
             def writer_write(conn, log_time, raw):
                 recorded_write(conn, log_time, raw)
                 relay(raw)
+        if topic in self._paced:
+            note, written_write = self._progress, writer_write
+
+            def writer_write(conn, log_time, raw):
+                written_write(conn, log_time, raw)
+                note(topic, raw)
         if not self._sim:
             return writer_write
         sim_now, is_clock, clock = self._sim_now, topic == '/clock', self.get_clock()

@@ -19,6 +19,7 @@ decided here, without ROS, so that the decisions can be tested in process:
   ``stale_cycles``;
 - **lockstep**: a command naming a state other than the last is ``stale_commands``; a wait
   longer than the lockstep timeout is one step of the safe reaction (``lockstep_timeouts``);
+  how far the plant may run ahead of the recorder writing its bag is `RecorderPace`'s;
 - **forward semantics** (``held=True``, ros2_control's forward effort controller): the
   last good command is applied for ever (no timeout, no safe reaction). Before the first
   command since the last `reset` (an activation) nothing has written an effort yet: the
@@ -34,7 +35,8 @@ clock of the commands' arrival times (the system clock in realtime, as DDS stamp
 
 import math
 
-__all__ = ['CommandWatch', 'MAX_CATCH_UP', 'COUNTS', 'finite_command']
+__all__ = ['CommandWatch', 'RecorderPace', 'MAX_CATCH_UP', 'COUNTS', 'PACE_COUNTS',
+           'finite_command']
 
 #: Steps a late realtime tick integrates at most (50 ms); beyond, the simulation lags.
 MAX_CATCH_UP = 50
@@ -42,6 +44,9 @@ MAX_CATCH_UP = 50
 COUNTS = ('fresh', 'fresh_by_deadline', 'stale_cycles', 'holds', 'hold_onsets',
           'overruns', 'late_steps', 'lockstep_timeouts', 'stale_commands', 'bad_commands',
           'inactive_commands', 'braked_steps')
+
+#: `RecorderPace`'s counters (the plant's diagnostics report them).
+PACE_COUNTS = ('pace_waits', 'pace_timeouts')
 
 _ZERO = (0.0, 0.0, 0.0)
 
@@ -179,3 +184,83 @@ class CommandWatch:
         self.n['lockstep_timeouts'] += 1
         self.n['holds'] += 1
         return True
+
+
+class RecorderPace:
+    """
+    Lockstep: how far the plant may run ahead of the recorder that writes its bag.
+
+    Nothing but the round trip paces a lockstep plant (about 4000 steps/s), and the
+    writers keep the last 100 samples (`puma_fuzzy_ctc.nodes.qos.WRITER_DEPTH`) without
+    waiting for a reader: a recorder kept off the CPU for longer than those 25 ms lost a
+    burst of states, commands and /clock (issue 25, docs/reliability.md). The recorder
+    reports its progress, the stamp up to which it has written all three
+    (`puma_fuzzy_ctc.bags.recording.RecordedProgress`); the plant steps past a state only
+    while that state is at most ``lead_ns`` ahead of the progress, so no writer ever holds
+    more than the lead of samples the recorder has not taken. Nothing waits without a
+    report (no recorder, or none since a timeout); a wait longer than ``timeout_ns`` of
+    wall time steps anyway (``pace_timeouts``) and forgets the progress until the next
+    report, so a recorder that died costs one timeout, not one per step.
+
+    Times are integer nanoseconds: stamps are the states' (simulated), ``now`` any
+    monotonic wall clock. A ``lead_ns`` of 0 turns pacing off.
+    """
+
+    def __init__(self, lead_ns=0, timeout_ns=0):
+        self.n = dict.fromkeys(PACE_COUNTS, 0)
+        self.configure(lead_ns, timeout_ns)
+        self.reset()
+
+    def configure(self, lead_ns, timeout_ns):
+        """Set the lead (simulated ns; 0: off) and the longest wait (wall ns)."""
+        self.lead_ns = int(lead_ns)
+        self.timeout_ns = int(timeout_ns)
+
+    def reset(self):
+        """Forget the progress and any kept command (a new run, a new arm)."""
+        self.progress = None
+        self.pending = None
+
+    def report(self, stamp):
+        """Take the recorder's progress: it has written everything up to ``stamp``."""
+        if self.progress is None or stamp > self.progress:
+            self.progress = stamp
+
+    def _ahead(self, last_stamp):
+        return (self.lead_ns > 0 and self.progress is not None
+                and last_stamp - self.progress > self.lead_ns)
+
+    def admit(self, tau, last_stamp, now):
+        """
+        Return ``tau`` if the plant may step past state ``last_stamp`` now, else None.
+
+        A command held back is kept (counted ``pace_waits``) until `release` lets it go.
+        """
+        if not self._ahead(last_stamp):
+            return tau
+        self.pending = (tau, now)
+        self.n['pace_waits'] += 1
+        return None
+
+    def release(self, last_stamp, now):
+        """
+        Return the kept command if it may go now, else None.
+
+        It goes once the progress is within the lead of ``last_stamp``, or after
+        ``timeout_ns`` (counted ``pace_timeouts``; the progress is forgotten).
+        """
+        if self.pending is None:
+            return None
+        tau, since = self.pending
+        if self._ahead(last_stamp):
+            if now - since <= self.timeout_ns:
+                return None
+            self.n['pace_timeouts'] += 1
+            self.progress = None
+        self.pending = None
+        return tau
+
+    @property
+    def waiting(self):
+        """Whether a command is kept back for the recorder."""
+        return self.pending is not None

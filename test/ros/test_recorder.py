@@ -385,3 +385,63 @@ def test_controller_parameters_are_stored(tmp_path, procs):
     stored = json.loads(meta['custom_data'][RECORDER_STATS_KEY])['controller_parameters']
     assert stored['mode'] == 'flc' and stored['gains.flc.kp'] == [1.5, 2.5, 3.5]
     assert stored['joints'] == ['a', 'b', 'c']
+
+
+@pytest.mark.parametrize('lead, domain', [(60, 70), (0, 59)])
+def test_a_stopped_recorder_holds_a_lockstep_run_back(tmp_path, lead, domain):
+    """
+    A lockstep run whose recorder is stopped (SIGSTOP) for a second, then continued.
+
+    Nothing else paces lockstep (about 4000 steps/s), and a writer keeps its last 100
+    samples. With the pace (``lockstep_pace_lead`` 60, the default) the plant waits for the
+    recorder's progress and the bag has every state, command and /clock, however long the
+    recorder was off the CPU. Without it (lead 0) the plant runs on and the bag has a gap
+    whenever the plant stepped more than a writer keeps while the recorder was stopped: the
+    loss a starved recorder had (issue 25), which shows this test sees it.
+    """
+    from puma_fuzzy_ctc.control.reference import load_scenario
+    from puma_fuzzy_ctc.graph.launcher import run_graph
+    from puma_fuzzy_ctc.wire import PLANT_STATUS
+    steps = {}
+
+    def monitor(graph):
+        if 'stopped' in steps:
+            return
+        rec = graph.procs['recorder']
+        rec.send_signal(signal.SIGSTOP)
+        # the plant's steps half a second into the stop and at its end (from its 10 Hz
+        # diagnostics, which the launcher's monitor takes while it spins)
+        graph.spin(0.5)
+        steps['stopped'] = int(graph.plant_figures().get('steps', 0))
+        graph.spin(0.5)
+        steps['continued'] = int(graph.plant_figures().get('steps', 0))
+        rec.send_signal(signal.SIGCONT)
+
+    duration = 5.0
+    out = run_graph(tmp_path / 'bag', 'pd', load_scenario('step', duration=duration), duration,
+                    'lockstep', domain_id=domain, connect_timeout=60.0, monitor=monitor,
+                    monitor_period=0.2, plant_parameters={'lockstep_pace_lead': lead})
+    assert 'stopped' in steps, 'the run ended before the recorder was stopped'
+    assert all(c == 0 for c in out.returncodes.values()), out.returncodes
+    plant = out.diagnostics[PLANT_STATUS]
+    run = read_run(out.bag, require=('joint_states', 'commands'))
+    stamps = np.rint(run.t / 1e-3).astype(int)
+    clock = run.topic_counts.get('/clock', 0)
+    print(f'lead {lead}: plant stepped {steps["continued"] - steps["stopped"]} steps in the '
+          f'second half of the recorder\'s stop; pace_waits {plant["pace_waits"]}, pace_timeouts '
+          f'{plant["pace_timeouts"]}; bag: {stamps.size} states, {run.commands.shape[0]} '
+          f'commands, {clock} /clock; recorder lost '
+          f'{ {t: s["lost"] for t, s in run.recorder_stats["topics"].items() if s["lost"]} }')
+    n = int(round(duration / 1e-3))
+    if lead:
+        # it waited: no step in the second half of the stop, and only for the recorder
+        assert steps['continued'] == steps['stopped'] < n
+        assert int(plant['pace_waits']) >= 1 and plant['pace_timeouts'] == '0'
+        assert plant['lockstep_timeouts'] == '0'
+        # every state, a command for each state but the last, every /clock: nothing lost
+        np.testing.assert_array_equal(stamps, np.arange(n + 1))
+        labelled = set(np.rint((run.command_state_stamp - run.t0) / 1e6).astype(int))
+        assert set(range(n)) <= labelled and clock == n
+        assert not any(s['lost'] for s in run.recorder_stats['topics'].values())
+    elif steps['continued'] - steps['stopped'] > 150:   # a writer keeps 100
+        assert stamps.size < n + 1 and np.any(np.diff(stamps) > 1)

@@ -11,7 +11,7 @@ import math
 import pytest
 
 from puma_fuzzy_ctc.simulation.command_watch import (
-    COUNTS, MAX_CATCH_UP, CommandWatch, finite_command)
+    COUNTS, MAX_CATCH_UP, PACE_COUNTS, CommandWatch, RecorderPace, finite_command)
 
 MS = 1_000_000
 DT = MS
@@ -215,3 +215,150 @@ def test_drive_semantics_know_no_fault():
     w = _watch()
     w.offer((1.0, 2.0), None, 5)
     assert w.fault is None and w.n['bad_commands'] == 1
+
+
+# --- RecorderPace: a lockstep plant no further than its lead ahead of the recorder's bag
+
+
+NS_S = 1_000_000_000
+
+
+def _pace(lead_steps=60, timeout=2 * NS_S):
+    return RecorderPace(lead_steps * DT, timeout)
+
+
+def test_the_pace_counts_are_the_documented_ones():
+    assert set(_pace().n) == set(PACE_COUNTS)
+
+
+def test_without_a_report_nothing_waits():
+    pace = _pace()
+    assert pace.admit(TAU, T0 + 10_000 * DT, 0) == TAU
+    assert not pace.waiting and pace.n['pace_waits'] == 0
+
+
+@pytest.mark.parametrize('ahead, waits', [(0, False), (60, False), (61, True), (500, True)])
+def test_a_command_waits_once_the_state_is_more_than_the_lead_ahead(ahead, waits):
+    pace = _pace()
+    pace.report(T0)
+    assert (pace.admit(TAU, T0 + ahead * DT, 5) is None) == waits
+    assert pace.waiting == waits and pace.n['pace_waits'] == int(waits)
+
+
+def test_a_kept_command_goes_when_the_progress_comes_within_the_lead():
+    pace = _pace()
+    pace.report(T0)
+    last = T0 + 61 * DT
+    assert pace.admit(TAU, last, 0) is None
+    pace.report(T0)                          # no progress: still kept
+    assert pace.release(last, 1) is None and pace.waiting
+    pace.report(T0 + DT)                     # 60 steps behind: it goes, once
+    assert pace.release(last, 2) == TAU
+    assert not pace.waiting and pace.release(last, 3) is None
+    assert pace.n['pace_timeouts'] == 0
+
+
+def test_an_older_report_never_moves_the_progress_back():
+    pace = _pace()
+    pace.report(T0 + 100 * DT)
+    pace.report(T0)
+    assert pace.progress == T0 + 100 * DT
+
+
+def test_a_recorder_that_stops_reporting_costs_one_timeout():
+    pace = _pace(timeout=2 * NS_S)
+    pace.report(T0)
+    last = T0 + 100 * DT
+    assert pace.admit(TAU, last, 0) is None
+    assert pace.release(last, 2 * NS_S) is None          # not longer than the timeout yet
+    assert pace.release(last, 2 * NS_S + 1) == TAU
+    assert pace.n['pace_timeouts'] == 1 and pace.progress is None
+    # the progress is forgotten: the next steps go at once, until the recorder reports again
+    assert pace.admit(TAU, last + DT, 3 * NS_S) == TAU
+    pace.report(T0 + 2 * DT)
+    assert pace.admit(TAU, last + 2 * DT, 4 * NS_S) is None
+
+
+def test_a_lead_of_zero_never_waits():
+    pace = _pace(lead_steps=0)
+    pace.report(T0)
+    assert pace.admit(TAU, T0 + 10_000 * DT, 0) == TAU
+
+
+@pytest.mark.parametrize('stalls', [
+    [(100, 400)],                       # one long stall: far beyond the writers' 100
+    [(k, 80) for k in range(0, 6000, 200)],   # many, each longer than the lead
+    [(0, 1000)],                        # stalled before it took the first state
+])
+def test_a_stalled_recorder_loses_nothing_and_the_run_never_stalls(stalls):
+    """
+    The protocol end to end, in process: plant, controller and recorder as three queues.
+
+    Each round the plant publishes a state and /clock, the controller answers it, and the
+    recorder takes what it is given time for (none while stalled) and reports its progress
+    (`RecordedProgress`, every 20 steps). A writer keeps its last 100 samples: a sample
+    the recorder has not taken when 100 newer ones are out is lost. With the pace, no
+    writer is ever more than the lead (60) ahead of what the recorder took, and the run
+    never stalls, because a waiting plant gets its report once the recorder has caught
+    up. The plant starts as the node does with a recorder matched: nothing recorded yet.
+    """
+    from collections import deque
+
+    from puma_fuzzy_ctc.bags.codec import encode_clock, encode_float64_multi_array
+    from puma_fuzzy_ctc.bags.recording import RecordedProgress, command_stamp, header_stamp
+    from puma_fuzzy_ctc.wire import stamp_tag
+    depth, steps = 100, 3000
+    stalled = set()
+    for start, length in stalls:
+        stalled.update(range(start, start + length))
+    progress = RecordedProgress({'s': header_stamp, 'c': command_stamp, 'k': header_stamp},
+                                20, 's')
+    pace = _pace(60)
+    queues = {'s': deque(), 'c': deque(), 'k': deque()}
+    out = {'s': 0, 'c': 0, 'k': 0}        # published so far per stream
+    taken = {'s': 0, 'c': 0, 'k': 0}
+    lost = 0
+    last = T0
+    step = 0
+    queues['s'].append(encode_clock(last))   # the initial state (a header stamp first)
+    out['s'] = 1
+    pace.report(last - 1)    # the plant, activated with a recorder matched: nothing yet
+    for rnd in range(20 * steps):
+        if step == steps:
+            break
+        # the recorder: while not stalled it takes everything queued, reporting as it goes
+        if rnd not in stalled:
+            for name, q in queues.items():
+                while q:
+                    stamp = progress.note(name, q.popleft())
+                    taken[name] += 1
+                    if stamp is not None:
+                        pace.report(stamp)
+                        tau = pace.release(last, rnd)
+                        if tau is not None:
+                            last += DT
+                            step += 1
+                            queues['s'].append(encode_clock(last))
+                            queues['k'].append(encode_clock(last))
+                            out['s'] += 1
+                            out['k'] += 1
+        # the controller answers the last state once; the plant admits or keeps it
+        if out['c'] < out['s']:
+            queues['c'].append(encode_float64_multi_array(TAU, stamp_tag(last)))
+            out['c'] += 1
+            if pace.admit(TAU, last, rnd) is not None:
+                last += DT
+                step += 1
+                queues['s'].append(encode_clock(last))
+                queues['k'].append(encode_clock(last))
+                out['s'] += 1
+                out['k'] += 1
+        # a writer's history: what is older than its last `depth` samples is gone
+        for name, q in queues.items():
+            while len(q) > depth:
+                q.popleft()
+                lost += 1
+        assert all(out[n] - taken[n] <= 60 + 2 for n in out), (rnd, out, taken)
+    assert step == steps, f'the run stalled after {step} steps'
+    assert lost == 0 and pace.n['pace_timeouts'] == 0
+    assert pace.n['pace_waits'] > 0
