@@ -23,7 +23,7 @@ In lockstep (``use_sim_time``) nothing but the round trip paces the plant, and a
 kept off the CPU for 25 ms used to lose a burst from the writers' histories. So the
 recorder reports on ``recorder/progress`` (`wire.PROGRESS_TOPIC`) every ``progress_every``
 steps (20) the stamp up to which the states, commands and /clock are in the bag
-(`puma_fuzzy_ctc.bags.recording.RecordedProgress`), and the plant runs no more than its
+(`puma_fuzzy_ctc.nodes.recorder_progress`), and the plant runs no more than its
 ``lockstep_pace_lead`` ahead of it (docs/bags.md, Pacing).
 
 The controller's parameters (mode, gains, rules, joints, joint mapping: every parameter it
@@ -62,22 +62,20 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from puma_fuzzy_ctc.bags import DEFAULT_TOPICS, BagError, TopicLoss, check_output_path, qos_to_bag
-from puma_fuzzy_ctc.bags.recording import RecordedProgress, command_stamp, header_stamp
+from puma_fuzzy_ctc.bags import BagError, TopicLoss, check_output_path, qos_to_bag
 from puma_fuzzy_ctc.bags.runs import CONTROLLER_PARAMETERS
 from puma_fuzzy_ctc.bags.tf import TfWriter
 from puma_fuzzy_ctc.errors import UserError
-from puma_fuzzy_ctc.graph.schema import EXECUTORS
 from puma_fuzzy_ctc.nodes.convert import diagnostic_array, message_class
 from puma_fuzzy_ctc.nodes.display_relay import display_relays
 from puma_fuzzy_ctc.nodes.parameter_fetch import ParameterFetch as _ParameterFetch
 from puma_fuzzy_ctc.nodes.parameters import _short
+from puma_fuzzy_ctc.nodes.recorder_progress import progress_report
+from puma_fuzzy_ctc.nodes.recorder_settings import RecorderSettings
 from puma_fuzzy_ctc.nodes.spin import make_executor
 
-from puma_fuzzy_ctc.wire import (CLOCK_TOPIC, COMMAND_TOPIC, DIAGNOSTICS_TOPIC,
-                                 DISPLAY_RATE_HZ, PROGRESS_TOPIC, RECORDER_STATS_KEY,
-                                 ROBOT_DESCRIPTION_TOPIC, STATE_TOPIC, TOPIC_TYPES,
-                                 TRANSIENT_LOCAL_TOPICS)
+from puma_fuzzy_ctc.wire import (DIAGNOSTICS_TOPIC, RECORDER_STATS_KEY, ROBOT_DESCRIPTION_TOPIC,
+                                 STATE_TOPIC, TOPIC_TYPES, TRANSIENT_LOCAL_TOPICS)
 
 __all__ = ['RecorderNode', 'main']
 
@@ -103,30 +101,17 @@ class RecorderNode(Node):
             # message ends with ': <name>'
             raise BagError(_short(exc, str(exc).rpartition(': ')[2])) from None
         self._stop = None
-        p = self._declare('output', '') or time.strftime('bag_%Y%m%d_%H%M%S')
+        c = self.settings = RecorderSettings.declare(self)
         # wire names are relative (joint_states, ...): resolved in this node's namespace
-        self.topics = [self.resolve_topic_name(t) for t in
-                       self._declare('topics', list(DEFAULT_TOPICS))]
+        self.topics = [self.resolve_topic_name(t) for t in c.topics]
         self._types = {self.resolve_topic_name(t): ty for t, ty in TOPIC_TYPES.items()}
         self._latched = {self.resolve_topic_name(t) for t in TRANSIENT_LOCAL_TOPICS}
-        self.discover = bool(self._declare('discover', False))
-        flush = float(self._declare('flush_period', 0.2))
-        self.depth = int(self._declare('qos_depth', 1000))
-        if self.depth < 1:
-            raise BagError(f"parameter 'qos_depth' must be at least 1; got {self.depth}")
-        self.executor_kind = self._declare('executor', 'events')
-        if self.executor_kind not in EXECUTORS:
-            raise BagError(f"parameter 'executor' must be one of {', '.join(EXECUTORS)}; "
-                           f'got {self.executor_kind!r}')
-        self.events = self.executor_kind == 'events'
-        target = self._declare('controller_node', 'controller')
+        self.discover, self.depth = c.discover, c.qos_depth
+        self.executor_kind = c.executor
+        self.events = c.executor == 'events'
+        target = c.controller_node
         self._params = _ParameterFetch(self, self.resolve_topic_name(target)) if target else None
-        display_rate = self._non_negative('display_rate_hz', DISPLAY_RATE_HZ, 'display streams')
-        progress_every = self._declare('progress_every', 20)
-        if not isinstance(progress_every, int) or progress_every < 0:
-            raise BagError(f"parameter 'progress_every' must be an integer of at least 0 "
-                           f'(0: no progress reports); got {progress_every!r}')
-        self.output = check_output_path(p)
+        self.output = check_output_path(c.output)
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import Stores, get_typestore
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
@@ -137,10 +122,10 @@ class RecorderNode(Node):
                            self.resolve_topic_name(ROBOT_DESCRIPTION_TOPIC):
                                lambda _t, raw: self._tf.description(raw)}
         # the live view reads these 50 Hz copies, not the 1 kHz streams (display_relay.py)
-        self._relays = display_relays(self, display_rate)
+        self._relays = display_relays(self, c.display_rate_hz)
         self._sim = self.get_parameter('use_sim_time').value
         self._sim_now = [None]
-        self._progress, self._paced = self._progress_report(progress_every)
+        self._progress, self._paced = progress_report(self, c.progress_every, self._sim)
         self._subs = {}    # topic -> (subscription, reliability, durability)
         self._stats = {}   # topic -> TopicLoss
         self._conns = {}   # topic -> rosbags connection
@@ -154,49 +139,9 @@ class RecorderNode(Node):
         # /clock, so before the plant starts nothing would be polled, fetched or reported
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.5, self._poll, clock=steady)
-        if flush > 0:
-            self.create_timer(flush, self._flush, clock=steady)
+        if c.flush_period > 0:
+            self.create_timer(c.flush_period, self._flush, clock=steady)
         self.get_logger().info(f'recording {len(self._subs)} topics to {self.output}')
-
-    def _declare(self, name, default):
-        """Declare a parameter and return its value; a wrong type is a one-line BagError."""
-        try:
-            return self.declare_parameter(name, default).value
-        except ParameterException as exc:
-            raise BagError(_short(exc, name)) from None
-
-    def _non_negative(self, name, default, what):
-        """Declare a float parameter that must be >= 0 (0: no ``what``); a one-line error."""
-        value = float(self._declare(name, default))
-        if not value >= 0:   # a NaN too
-            raise BagError(f"parameter '{name}' must be at least 0 (0: no {what}); "
-                           f'got {value:g}')
-        return value
-
-    def _progress_report(self, every):
-        """
-        Lockstep (``use_sim_time``): report on `PROGRESS_TOPIC` how far the bag is.
-
-        Every ``every`` steps of states, commands and /clock written, the stamp up to which
-        all three are in the bag; the plant runs at most its ``lockstep_pace_lead`` steps
-        ahead of it (docs/bags.md, Pacing). Nothing in realtime or with ``every`` 0.
-        Returns ``(note(topic, raw), the topics it follows)``.
-        """
-        if not self._sim or every == 0:
-            return None, frozenset()
-        from builtin_interfaces.msg import Time
-        streams = {self.resolve_topic_name(STATE_TOPIC): header_stamp,
-                   self.resolve_topic_name(CLOCK_TOPIC): header_stamp,
-                   self.resolve_topic_name(COMMAND_TOPIC): command_stamp}
-        pub = self.create_publisher(Time, PROGRESS_TOPIC, 10)
-        progress = RecordedProgress(streams, every, self.resolve_topic_name(STATE_TOPIC))
-
-        def note(topic, raw):
-            stamp = progress.note(topic, raw)
-            if stamp is not None:
-                sec, nanosec = divmod(stamp, 1_000_000_000)
-                pub.publish(Time(sec=sec, nanosec=nanosec))
-        return note, frozenset(streams)
 
     def _default_qos(self, topic):
         tl = topic in self._latched

@@ -128,13 +128,28 @@ def _dict_keys(params_node):
     return keys
 
 
-def _declared_parameters(module):
-    """Names the node module declares: ``declare_parameter('name', ...)`` or its wrapper."""
-    tree = ast.parse((ROOT / PKG / 'nodes' / f'{module}.py').read_text())
-    return {ast.literal_eval(c.args[0]) for c in ast.walk(tree)
-            if isinstance(c, ast.Call)
-            and getattr(c.func, 'attr', None) in ('declare_parameter', '_declare')
-            and c.args and isinstance(c.args[0], ast.Constant)}
+def _declared_parameters(*modules):
+    """
+    Names the node modules declare.
+
+    ``declare_parameter('name', ...)``, its method wrapper ``self._declare('name', ...)`` or
+    the function ``_declare(node, 'name', ...)`` (the recorder's settings module).
+    """
+    names = set()
+    for module in modules:
+        tree = ast.parse((ROOT / PKG / 'nodes' / f'{module}.py').read_text())
+        for c in ast.walk(tree):
+            if not isinstance(c, ast.Call):
+                continue
+            if getattr(c.func, 'attr', None) in ('declare_parameter', '_declare'):
+                arg = c.args[0] if c.args else None
+            elif getattr(c.func, 'id', None) == '_declare':
+                arg = c.args[1] if len(c.args) > 1 else None
+            else:
+                continue
+            if isinstance(arg, ast.Constant):
+                names.add(ast.literal_eval(arg))
+    return names
 
 
 def test_launch_file_parses_and_names_only_installed_files():
@@ -180,7 +195,7 @@ def test_our_node_parameters_are_declared():
     nodes = {n['executable']: n for n in _nodes(tree, _constants(tree)) if n['package'] == PKG}
     known = {'controller': {p.name for p in ControllerConfig.PARAMETERS},
              'reference': {p.name for p in ReferenceConfig.PARAMETERS},
-             'recorder': _declared_parameters('recorder')}
+             'recorder': _declared_parameters('recorder', 'recorder_settings')}
     known = {k: v | RCLPY_PARAMETERS for k, v in known.items()}
     for exe, node in nodes.items():
         keys = _dict_keys(node['kw']['parameters'])

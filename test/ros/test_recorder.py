@@ -339,9 +339,10 @@ def test_unwritable_parent_is_refused_in_one_line(tmp_path, procs):
     assert len(lines) == 1 and 'not a directory' in lines[0], out
 
 
-@pytest.mark.parametrize('param', ['flush_period:=1', 'qos_depth:=abc', 'use_sim_time:=1'])
+@pytest.mark.parametrize('param', ['flush_period:=1', 'qos_depth:=abc', 'use_sim_time:=1',
+                                   'display_rate_hz:=-1.0', 'progress_every:=-1'])
 def test_wrong_parameter_type_is_refused_in_one_line(tmp_path, procs, param):
-    """An integer for a double, a string for an integer: one line, no traceback."""
+    """A wrong type, or a negative rate or count: one line naming it, no traceback."""
     bag = tmp_path / 'bag'
     rec = procs(RECORDER + ['--ros-args', '-p', param, '-p', f'output:={bag}'], 58)
     out, _ = rec.communicate(timeout=30)

@@ -91,8 +91,9 @@ def test_an_unreadable_file_is_one_line(tmp_path):
 
 
 def test_the_recorder_s_names_are_those_it_declares():
-    source = (Path(params_file.__file__).parent.parent / 'nodes' / 'recorder.py').read_text()
-    declared = set(re.findall(r"(?:_declare|_non_negative)\('(\w+)'", source))
+    source = (Path(params_file.__file__).parent.parent / 'nodes'
+              / 'recorder_settings.py').read_text()
+    declared = set(re.findall(r"_declare\(node, '(\w+)'", source))
     assert declared == set(params_file.RECORDER_PARAMETERS)
     assert set(node_parameters()) == {'plant', 'controller', 'reference', 'recorder'}
     assert 'gains.pd.kp' in node_parameters()['controller']
