@@ -10,12 +10,14 @@ plant and one uncertain draw. `heldout_study` takes the per-seed tuned gains of 
   at rest), with its exact velocity and acceleration as feed-forward;
 * the 1 rad step with every plant constant 30 % above and 30 % below the controller's
   nominal model (a uniformly heavier or lighter arm; the constants are Armstrong's lumped
-  inertias and gravity terms, so this scales every mass alike).
+  inertias and gravity terms, so this scales every mass alike);
+* the 1 rad step on the MuJoCo plant compiled from the URDF (issue 21: an engine the law
+  does not invert), frictionless and nominal, and the same with a 2.5 kg payload at the
+  wrist centre (`simulation.mujoco_engine.MujocoEngine`; the lumped constants have no
+  payload term, so the payload needs the URDF's links).
 
 Every pair of modes is judged per case and link with the paired test of
 `evaluation.paired` over the tuner seeds (the gains of one seed pair across modes).
-A 2.5 kg payload (issue 22 item 4) is not among the cases: the lumped constants have no
-payload term, and deriving one was not done; see docs/paper_reading.md.
 """
 
 from dataclasses import dataclass
@@ -32,11 +34,18 @@ from puma_fuzzy_ctc.simulation.simulate import simulate
 
 __all__ = ['CASES', 'SineReference', 'heldout_study']
 
-#: Held-out cases: name -> (scenario spec, plant scale of every constant).
-CASES = {'step 0.1 rad': ('step', 0.1, 1.0), 'step 0.5 rad': ('step', 0.5, 1.0),
-         'step 1.5 rad': ('step', 1.5, 1.0), 'sinusoid 0.5 rad 0.5 Hz': ('sine', 0.5, 1.0),
-         'step 1 rad, plant +30 %': ('step', 1.0, 1.3),
-         'step 1 rad, plant -30 %': ('step', 1.0, 0.7)}
+#: Held-out cases: name -> (reference, size, plant scale of every constant, plant engine,
+#: payload kg). The closed-form cases scale Armstrong's constants; the MuJoCo ones run the
+#: URDF's links (payload at the wrist centre).
+CASES = {'step 0.1 rad': ('step', 0.1, 1.0, 'closed_form', 0.0),
+         'step 0.5 rad': ('step', 0.5, 1.0, 'closed_form', 0.0),
+         'step 1.5 rad': ('step', 1.5, 1.0, 'closed_form', 0.0),
+         'sinusoid 0.5 rad 0.5 Hz': ('sine', 0.5, 1.0, 'closed_form', 0.0),
+         'step 1 rad, plant +30 %': ('step', 1.0, 1.3, 'closed_form', 0.0),
+         'step 1 rad, plant -30 %': ('step', 1.0, 0.7, 'closed_form', 0.0),
+         'step 1 rad, MuJoCo plant': ('step', 1.0, 1.0, 'mujoco', 0.0),
+         'step 1 rad, MuJoCo plant, 2.5 kg payload': ('step', 1.0, 1.0, 'mujoco', 2.5)}
+_CASE_KEYS = ('reference', 'size', 'plant_scale', 'engine', 'payload_kg')
 DIRECTION = np.array([1.0, -1.0, 1.0])   # joint 2 upward, as config/scenarios.yaml
 
 
@@ -71,12 +80,20 @@ def _scenario(kind, size, duration):
     return Scenario('sine', 'sine', ref.to_dict(), ref, np.zeros(3), duration)
 
 
-def _case_errors(mode, gains, duration):
+def _engines():
+    """Return the MuJoCo engine of each case that has one (compiled once per study)."""
+    from puma_fuzzy_ctc.simulation.mujoco_engine import MujocoEngine
+    return {name: MujocoEngine(payload=payload) for name, (_, _, _, engine, payload)
+            in CASES.items() if engine == 'mujoco'}
+
+
+def _case_errors(mode, gains, duration, engines):
     pset = load_parameter_set(DEFAULT_SET)
     out = {}
-    for name, (kind, size, scale) in CASES.items():
+    for name, (kind, size, scale, _, _) in CASES.items():
         res = simulate(_scenario(kind, size, duration), mode, gains=gains,
-                       plant=pset.values * scale, model=pset.values)
+                       plant=pset.values * scale, model=pset.values,
+                       engine=engines.get(name, 'closed_form'))
         if res.diverged:
             raise UserError(f'{mode} diverged on the held-out case {name!r}; its IAE has no '
                             f'paired comparison')
@@ -113,15 +130,16 @@ def heldout_study(table2, test='paired_t', alpha=0.05, duration=5.0):
     if test == 'wilcoxon' and len(seeds) < MIN_PAIRS:
         raise UserError(f'{len(seeds)} tuner seeds are too few for wilcoxon (need '
                         f'{MIN_PAIRS}); use --test paired_t')
+    engines = _engines()
     per = {m: {s: _case_errors(m, Gains.from_dict({k: e['gains'][s][k] for k in
-                                                   ('kp', 'kd', 'ku')}), duration)
+                                                   ('kp', 'kd', 'ku')}), duration, engines)
                for s in seeds} for m, e in modes.items()}
     verdicts = {case: [pairwise_verdicts({m: [per[m][s][case][j] for s in seeds]
                                           for m in per}, test, alpha) for j in range(3)]
                 for case in CASES}
     return {'settings': {'seeds': seeds, 'test': test, 'alpha': alpha, 'duration': duration,
-                         'cases': {k: dict(zip(('reference', 'size', 'plant_scale'), v))
-                                   for k, v in CASES.items()},
+                         'cases': {k: dict(zip(_CASE_KEYS, v)) for k, v in CASES.items()},
+                         'engines': {k: e.to_dict() for k, e in engines.items()},
                          'metric': 'IAE per link, rad s', 'gains': 'table2 per seed',
                          'table2_settings': table2['settings']},
             'modes': per, 'verdicts': verdicts,

@@ -42,6 +42,14 @@ def test_heldout_pairs_every_case_and_link_by_seed():
     heavy = res['modes']['pd']['0']['step 1 rad, plant +30 %'][0]
     light = res['modes']['pd']['0']['step 1 rad, plant -30 %'][0]
     assert heavy != light
+    # the MuJoCo cases run MuJoCo (written into the settings), and the payload is in them:
+    # 2.5 kg at the wrist pulls link 2 down, against its upward step, and moves link 3
+    engines = res['settings']['engines']
+    assert set(engines) == {c for c, v in CASES.items() if v[3] == 'mujoco'}
+    assert engines['step 1 rad, MuJoCo plant, 2.5 kg payload']['payload'] == 2.5
+    bare = res['modes']['pd']['0']['step 1 rad, MuJoCo plant']
+    loaded = res['modes']['pd']['0']['step 1 rad, MuJoCo plant, 2.5 kg payload']
+    assert loaded[1] > bare[1] and loaded[2] != bare[2]
 
 
 def test_heldout_refuses_wilcoxon_with_too_few_seeds():
