@@ -71,34 +71,52 @@ def test_tuning_md_paired_table_matches_the_study_json():
         assert verdict.strip() == got.replace('variant', var), (mode, var, ref)
 
 
-# The held-out sentences of docs/paper_reading.md: (case, link, lower, higher, p as quoted)
+# The held-out sentences of docs/paper_reading.md (open boxes, 64 x 30, eight seeds,
+# Wilcoxon): (case, link, lower, higher, p as quoted)
 HELDOUT_CLAIMS = [
-    ('sinusoid 0.5 rad 0.5 Hz', 1, 'flc', 'pd', '0.031'),
-    ('sinusoid 0.5 rad 0.5 Hz', 2, 'flc', 'pd', '0.028'),
-    ('sinusoid 0.5 rad 0.5 Hz', 3, 'flc', 'pd', '0.0005'),
-    ('sinusoid 0.5 rad 0.5 Hz', 3, 'lyapunov', 'pd', '0.029'),
-    ('step 0.5 rad', 1, 'lyapunov', 'pd', '0.037'),
-    ('step 1.5 rad', 3, 'pd', 'lyapunov', '0.04'),
-    ('step 1 rad, plant +30 %', 1, 'pd', 'lyapunov', '0.011'),
-    ('step 1 rad, plant +30 %', 2, 'flc', 'pd', '0.011'),
-    ('step 1 rad, plant -30 %', 2, 'flc', 'pd', '0.018'),
+    ('step 0.1 rad', 1, 'lyapunov', 'pd', '0.0078'),
+    ('step 0.5 rad', 1, 'lyapunov', 'pd', '0.0078'),
+    ('step 1 rad, plant +30 %', 2, 'pd', 'lyapunov', '0.0078'),
+    ('step 1 rad, MuJoCo plant, 2.5 kg payload', 1, 'pd', 'lyapunov', '0.0078'),
+    ('step 1 rad, MuJoCo plant, 2.5 kg payload', 3, 'flc', 'pd', '0.0078'),
+    ('step 1 rad, plant -30 %', 3, 'pd', 'flc', '0.0078'),
+    ('step 1 rad, plant -30 %', 3, 'pd', 'lyapunov', '0.016'),
 ]
 
 
+def _verdict(data, case, link, x, y):
+    (v,) = [v for v in data['verdicts'][case][link - 1] if {v['a'], v['b']} == {x, y}]
+    return v
+
+
 def test_heldout_sentences_match_the_json():
-    data = json.loads((DOCS / 'paper_study' / 'heldout' / 'heldout.json').read_text())
+    data = json.loads((DOCS / 'paper_study_open_64x30' / 'heldout' / 'heldout.json')
+                      .read_text())
+    assert data['settings']['test'] == 'wilcoxon' and len(data['settings']['seeds']) == 8
     text = (DOCS / 'paper_reading.md').read_text()
     text = text[text.index('## Issue 22'):]
     for case, link, low, high, p in HELDOUT_CLAIMS:
         assert p in text
-        (v,) = [v for v in data['verdicts'][case][link - 1] if {v['a'], v['b']} == {low, high}]
+        v = _verdict(data, case, link, low, high)
         assert v['verdict'] == ('<' if v['a'] == low else '>'), (case, link)
         assert f"{v['p_value']:.2g}" == f'{float(p):.2g}', (case, link)
+    # "Of 144 pairs ... 17 are not ties"; the sinusoid and the frictionless MuJoCo plant:
+    # "no difference on any link"
+    every = [v for links in data['verdicts'].values() for pairs in links for v in pairs]
+    assert len(every) == 144 and sum(v['verdict'] != '~' for v in every) == 17
+    assert 'Of 144 pairs' in text and '17 are\n  not ties' in text
+    for case in ('sinusoid 0.5 rad 0.5 Hz', 'step 1 rad, MuJoCo plant'):
+        assert all(v['verdict'] == '~' for pairs in data['verdicts'][case] for v in pairs)
     # "No case makes Lyapunov FLCTC lowest on every link"
     for case, links in data['verdicts'].items():
         lowest = [all(v['verdict'] == ('<' if v['a'] == 'lyapunov' else '>')
                       for v in pairs if 'lyapunov' in (v['a'], v['b'])) for pairs in links]
         assert not all(lowest), case
+    # the boxed-in run "had found FLCTC below PD-CTC on all three links of the sinusoid"
+    boxed = json.loads((DOCS / 'paper_study' / 'heldout' / 'heldout.json').read_text())
+    for link in (1, 2, 3):
+        v = _verdict(boxed, 'sinusoid 0.5 rad 0.5 Hz', link, 'flc', 'pd')
+        assert v['verdict'] == ('<' if v['a'] == 'flc' else '>'), link
 
 
 def test_open_box_sentences_match_the_json():
@@ -156,3 +174,54 @@ def test_open_box_64x30_sentences_match_the_json():
     data, found = _open_study('paper_study_open_64x30')
     assert data['settings']['population'] == 64 and data['settings']['generations'] == 30
     assert found == {('step', 'uncertain', 2, 'lyapunov', '>', 'fgs')}
+
+
+def test_robustness_ranking_sentences_match_the_json():
+    # docs/paper_reading.md, robustness with the open-box gains: "Under friction Lyapunov
+    # FLCTC is first on ramps (0.0290 against flc 0.0305 and pd 0.0336); without it pd is
+    # first on the ramp (0.00273 against lyapunov 0.00278 and flc 0.00290)"
+    data = json.loads((DOCS / 'paper_study_open_64x30' / 'robustness.json').read_text())
+    assert data['settings']['gains_file'] == 'docs/paper_study_open_64x30/table2_gains.yaml'
+    text = (DOCS / 'paper_reading.md').read_text()
+    for condition, quoted in (('friction', ('0.0290', '0.0305', '0.0336')),
+                              ('none', ('0.00273', '0.00278', '0.00290'))):
+        sums = {r['mode']: sum(r['iae_mean']) for r in data['rows']
+                if r['scenario'] == 'ramp' and r['condition'] == condition}
+        order = sorted(sums, key=sums.get)
+        assert order == (['lyapunov', 'flc', 'pd'] if condition == 'friction'
+                         else ['pd', 'lyapunov', 'flc']), (condition, sums)
+        for mode, q in zip(order, quoted):
+            assert f'{sums[mode]:.3g}' == f'{float(q):.3g}' and q in text, (condition, mode)
+
+
+def test_effort_ramp_sentence_matches_the_json():
+    # "at pd's effort both fuzzy laws have a lower error than pd with the open-box gains
+    # (IAE sum 0.00249 Lyapunov FLCTC, 0.00252 FLCTC, 0.00273 pd: 8.7 % and 7.6 % below pd)"
+    data = json.loads((DOCS / 'paper_study_open_64x30' / 'effort_tuned.json').read_text())
+    modes = data['scenarios']['ramp']['modes']
+    target = modes['pd']['effort']
+    sums = {}
+    for mode, quoted in (('lyapunov', '0.00249'), ('flc', '0.00252'), ('pd', '0.00273')):
+        assert abs(modes[mode]['effort'] - target) < 0.01 * target, mode   # equal effort
+        sums[mode] = sum(modes[mode]['metrics']['iae'])
+        assert f'{sums[mode]:.3g}' == quoted, mode
+    gain = [f'{100 * (1 - sums[m] / sums["pd"]):.1f} %' for m in ('lyapunov', 'flc')]
+    assert gain == ['8.7 %', '7.6 %'], gain
+    assert ('IAE sum 0.00249 Lyapunov FLCTC, 0.00252 FLCTC, 0.00273 pd: 8.7 % and 7.6 % below '
+            'pd') in ' '.join((DOCS / 'paper_reading.md').read_text().split())
+
+
+def test_open_box_mismatch_table_is_the_json():
+    # docs/paper_reading.md: the mismatch study with the open-box gains, IAE summed over links
+    data = json.loads((DOCS / 'paper_study_open_64x30' / 'mismatch' / 'mismatch.json')
+                      .read_text())
+    conds = list(data['settings']['conditions'])
+    rows = [line.strip('|').split('|') for line in
+            (DOCS / 'paper_reading.md').read_text().splitlines()
+            if '| tuned (open boxes) |' in line]
+    assert len(rows) == 6
+    for scenario, _, mode, *cells in (map(str.strip, r) for r in rows):
+        for cond, cell in zip(conds, cells, strict=True):
+            (r,) = [r for r in data['rows'] if (r['scenario'], r['condition'], r['gains'],
+                                                r['mode']) == (scenario, cond, 'tuned', mode)]
+            assert f"{sum(r['iae']):.3g}" == cell, (scenario, mode, cond)
