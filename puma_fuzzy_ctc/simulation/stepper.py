@@ -35,6 +35,25 @@ def resolve_engine(engine):
     raise UserError(f'engine must be one of {ENGINES} (or a MujocoEngine); got {engine!r}')
 
 
+class _Setting:
+    """
+    What `Plant.set_drive` sets, in one object: the drive, its array, the command-delay
+    queue and its count, the MuJoCo model and data.
+
+    The plant node's parameter callback calls `Plant.set_drive` while its tick thread
+    steps; a tick reads this object once, so it never mixes the arrays of two drives.
+    """
+
+    __slots__ = ('drive', 'd', 'queue', 'queued', 'mj')
+
+    def __init__(self, drive, mj):
+        self.drive = drive
+        self.d = drive.as_array()
+        self.queue = np.zeros((drive.delay + 1, 3))
+        self.queued = 0
+        self.mj = mj
+
+
 class Plant:
     """
     A single simulated arm behind its drive, stepped tick by tick (the plant node's core).
@@ -88,15 +107,16 @@ class Plant:
         """Replace the drive's settings (takes effect on the next tick)."""
         if not isinstance(drive, Drive):
             raise UserError(f'drive must be a Drive; got {type(drive).__name__}')
-        self.drive = drive
-        self._d = drive.as_array()
-        self._queue = np.zeros((drive.delay + 1, 3))
-        self._queued = 0
+        mj = None
         if self.engine is not None:     # damping and ranges are the model's: recompile
             model = self.engine.model(self.params, drive, self.dt, self.substeps)
-            # one attribute: the plant node's tick thread never sees a model with the
-            # data of another (set_drive runs in its parameter callback)
-            self._mj = (model, self.engine.mujoco.MjData(model))
+            mj = (model, self.engine.mujoco.MjData(model))
+        self._s = _Setting(drive, mj)   # one assignment: a tick sees the old or the new
+
+    @property
+    def drive(self):
+        """The drive's settings (`Drive`)."""
+        return self._s.drive
 
     @property
     def q(self):
@@ -144,16 +164,17 @@ class Plant:
             is left at its last good value.
 
         """
-        if self.drive.delay:
-            due = delayed_command(self._queue, self._queued, tau, self.drive.delay, self._tau)
-            self._queued += 1
-            return self._advance(not due)
+        st = self._s
+        if st.drive.delay:
+            due = delayed_command(st.queue, st.queued, tau, st.drive.delay, self._tau)
+            st.queued += 1
+            return self._advance(not due, st)
         self._tau[0], self._tau[1], self._tau[2] = tau[0], tau[1], tau[2]
-        return self._advance(False)
+        return self._advance(False, st)
 
     def hold(self):
         """Advance one tick under the safe reaction (command loss); returns (q, qd)."""
-        return self._advance(True)
+        return self._advance(True, self._s)
 
     def warm_up(self):
         """
@@ -167,28 +188,29 @@ class Plant:
         """
         tau = self._tau.copy()
         self._tau[:] = self.gravity()
+        st = self._s
         try:
-            if self.drive.delay:
-                delayed_command(self._queue.copy(), self._queued, self._tau, self.drive.delay,
+            if st.drive.delay:
+                delayed_command(st.queue.copy(), st.queued, self._tau, st.drive.delay,
                                 self._tau.copy())
             for hold in (False, True):
                 self._tick(self._x.copy(), hold, self._xn.copy(), self.applied.copy(),
-                           self._events.copy())
+                           self._events.copy(), st)
         finally:
             self._tau[:] = tau
 
-    def _tick(self, x, hold, x_new, applied, events):
-        """One tick of the drive around the engine, from ``x`` into ``x_new``; ok or not."""
+    def _tick(self, x, hold, x_new, applied, events, st):
+        """One tick of the drive ``st`` around the engine, from ``x`` into ``x_new``; ok?"""
         if self.engine is None:
-            return drive_tick(x, self._tau, hold, self.params, self._d, self.dt,
+            return drive_tick(x, self._tau, hold, self.params, st.d, self.dt,
                               self.substeps, x_new, applied, events)
-        drive_torque(x, self._tau, hold, self.params, self._d, applied, events)
-        model, data = self._mj
-        return self.engine._step(model, data, x, applied, self._d, self.drive.has_friction,
+        drive_torque(x, self._tau, hold, self.params, st.d, applied, events)
+        model, data = st.mj
+        return self.engine._step(model, data, x, applied, st.d, st.drive.has_friction,
                                  self.substeps, x_new, events)
 
-    def _advance(self, hold):
-        ok = self._tick(self._x, hold, self._xn, self.applied, self._events)
+    def _advance(self, hold, st):
+        ok = self._tick(self._x, hold, self._xn, self.applied, self._events, st)
         if not ok:
             raise FloatingPointError(f'plant state diverged at t = {self.t:.3f} s')
         self._x, self._xn = self._xn, self._x
