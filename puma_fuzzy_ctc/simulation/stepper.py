@@ -37,10 +37,10 @@ def resolve_engine(engine):
 
 class _Setting:
     """
-    What `Plant.set_drive` sets, in one object: the drive, its array, the command-delay
-    queue and its count, the MuJoCo model and data.
+    What `Plant.set_drive` sets, in one object.
 
-    The plant node's parameter callback calls `Plant.set_drive` while its tick thread
+    The drive, its array, the command-delay queue and its count, the MuJoCo model and
+    data. The plant node's parameter callback calls `Plant.set_drive` while its tick thread
     steps; a tick reads this object once, so it never mixes the arrays of two drives.
     """
 
@@ -115,7 +115,7 @@ class Plant:
 
     @property
     def drive(self):
-        """The drive's settings (`Drive`)."""
+        """Return the drive's settings (`Drive`)."""
         return self._s.drive
 
     @property
@@ -200,7 +200,7 @@ class Plant:
             self._tau[:] = tau
 
     def _tick(self, x, hold, x_new, applied, events, st):
-        """One tick of the drive ``st`` around the engine, from ``x`` into ``x_new``; ok?"""
+        """Run one tick of drive ``st`` and the engine, ``x`` into ``x_new``; return ok."""
         if self.engine is None:
             return drive_tick(x, self._tau, hold, self.params, st.d, self.dt,
                               self.substeps, x_new, applied, events)
