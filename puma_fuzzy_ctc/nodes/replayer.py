@@ -9,8 +9,12 @@ order, as recorded (the same bytes, so the same stamp, names and values), preced
 naming that state in its layout label (`wire.stamp_tag`) before it sends the next one:
 lockstep, so every state is answered by the controller's own code. A state unanswered
 within ``answer_timeout`` is sent again (at most twice; a controller that already used it
-answers with its last command, which names it), then skipped and reported; when the first
-three states all go unanswered the replay stops (the controller refuses these states).
+answers with its last command, which names it), then skipped and reported; a state the
+controller reports as rejected (its ``rejected_states`` on ``/diagnostics`` grew while
+the replayer waited) is skipped at once, as resending it would be rejected again. When the
+first three states all go unanswered the replay stops (the controller refuses these
+states): within a few diagnostics periods when the controller says so, not after
+``answer_timeout`` three times per state.
 
 It writes a new bag (rosbags, MCAP, rosbag2 version 9) with the reference, the states and
 the commands produced (receive times: the states' stamps, each command 1 us after its
@@ -30,6 +34,7 @@ from pathlib import Path
 
 import rclpy
 from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
@@ -40,9 +45,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from puma_fuzzy_ctc.bags.cdr import decode_joint_states, jazzy_typestore
 from puma_fuzzy_ctc.bags.storage import load
-from puma_fuzzy_ctc.wire import (CLOCK_TOPIC, COMMAND_TOPIC, COMMAND_TYPE, RECORDER_STATS_KEY,
-                                 STATE_TOPIC, STATE_TYPE, TRAJECTORY_TOPIC, TRAJECTORY_TYPE,
-                                 parse_stamp_tag)
+from puma_fuzzy_ctc.wire import (CLOCK_TOPIC, COMMAND_TOPIC, COMMAND_TYPE, CONTROLLER_STATUS,
+                                 DIAGNOSTICS_TOPIC, RECORDER_STATS_KEY, STATE_TOPIC, STATE_TYPE,
+                                 TRAJECTORY_TOPIC, TRAJECTORY_TYPE, parse_stamp_tag)
 
 __all__ = ['states_to_replay', 'main']
 
@@ -142,6 +147,8 @@ class Replayer:
             Float64MultiArray, COMMAND_TOPIC, self._on_command,
             QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
         self.answers = {}      # state stamp -> (raw command, round trip ns)
+        self.rejected = 0      # the controller's rejected_states, from its diagnostics
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics, 10)
         self._sent_at = 0
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(node)
@@ -152,6 +159,13 @@ class Replayer:
         stamp = parse_stamp_tag(label)
         if stamp is not None and stamp not in self.answers:
             self.answers[stamp] = (bytes(raw), time.monotonic_ns() - self._sent_at)
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            if status.name == CONTROLLER_STATUS:
+                for kv in status.values:
+                    if kv.key == 'rejected_states' and kv.value.isdigit():
+                        self.rejected = max(self.rejected, int(kv.value))
 
     def _spin_until(self, done, timeout):
         deadline = time.monotonic() + timeout
@@ -182,21 +196,26 @@ class Replayer:
     def replay(self):
         """Send every state, each after the previous one's command; return counters."""
         timeout = float(self.spec.get('answer_timeout', 1.0))
-        resent, unanswered = 0, []
+        resent, unanswered, refused = 0, [], 0
         for stamp, raw in self.states:
+            before = self.rejected
             for attempt in range(_RESENDS + 1):
                 self._send(stamp, raw)
-                if self._spin_until(lambda: stamp in self.answers, timeout):
-                    break
+                self._spin_until(lambda: stamp in self.answers or self.rejected > before,
+                                 timeout)
+                if stamp in self.answers or self.rejected > before:
+                    break      # answered, or refused (sending it again would be no use)
                 resent += attempt < _RESENDS
-            else:
+            if stamp not in self.answers:
+                refused += self.rejected > before
                 unanswered.append(stamp)
                 if not self.answers and len(unanswered) >= _GIVE_UP:
                     break      # the controller refuses these states: no use going on
         trips = sorted(t for _, t in self.answers.values())
         p50 = trips[len(trips) // 2] * 1e-6 if trips else None
         return {'states': len(self.states), 'answered': len(self.answers), 'resent': resent,
-                'unanswered': len(unanswered), 'first_unanswered': unanswered[:10],
+                'unanswered': len(unanswered), 'refused': refused,
+                'first_unanswered': unanswered[:10],
                 'round_trip_p50_ms': p50,
                 'gave_up': not self.answers and len(unanswered) >= _GIVE_UP}
 
