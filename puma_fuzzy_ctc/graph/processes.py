@@ -138,15 +138,21 @@ def cpu_seconds(procs):
     return out
 
 
-def busy_seconds():
-    """Return the CPU seconds all processes of this machine have used, or None."""
+def busy_seconds(stat='/proc/stat'):
+    """
+    Return the CPU seconds all processes of this machine have used, or None.
+
+    User, nice, system, irq and softirq time of every CPU (``/proc/stat``'s first line);
+    not idle or iowait, and not steal: that is time the hypervisor gave to another guest
+    while this one wanted the CPU (reported apart, as the steal share).
+    """
     try:
-        with open('/proc/stat') as f:
+        with open(stat) as f:
             fields = [int(x) for x in f.readline().split()[1:]]
     except (OSError, ValueError):
         return None
-    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)
-    return (sum(fields[:8]) - idle) / os.sysconf('SC_CLK_TCK')
+    user, nice, system, _idle, _iowait, irq, softirq = (fields + [0] * 7)[:7]
+    return (user + nice + system + irq + softirq) / os.sysconf('SC_CLK_TCK')
 
 
 def set_fifo_priority(procs, priority):
