@@ -323,6 +323,15 @@ def test_a_stalled_recorder_loses_nothing_and_the_run_never_stalls(stalls):
     queues['s'].append(encode_clock(last))   # the initial state (a header stamp first)
     out['s'] = 1
     pace.report(last - 1)    # the plant, activated with a recorder matched: nothing yet
+
+    def plant_steps():       # one step: the new state and its /clock go out
+        nonlocal last, step
+        last += DT
+        step += 1
+        for name in ('s', 'k'):
+            queues[name].append(encode_clock(last))
+            out[name] += 1
+
     for rnd in range(20 * steps):
         if step == steps:
             break
@@ -334,25 +343,14 @@ def test_a_stalled_recorder_loses_nothing_and_the_run_never_stalls(stalls):
                     taken[name] += 1
                     if stamp is not None:
                         pace.report(stamp)
-                        tau = pace.release(last, rnd)
-                        if tau is not None:
-                            last += DT
-                            step += 1
-                            queues['s'].append(encode_clock(last))
-                            queues['k'].append(encode_clock(last))
-                            out['s'] += 1
-                            out['k'] += 1
+                        if pace.release(last, rnd) is not None:
+                            plant_steps()
         # the controller answers the last state once; the plant admits or keeps it
         if out['c'] < out['s']:
             queues['c'].append(encode_float64_multi_array(TAU, stamp_tag(last)))
             out['c'] += 1
             if pace.admit(TAU, last, rnd) is not None:
-                last += DT
-                step += 1
-                queues['s'].append(encode_clock(last))
-                queues['k'].append(encode_clock(last))
-                out['s'] += 1
-                out['k'] += 1
+                plant_steps()
         # a writer's history: what is older than its last `depth` samples is gone
         for name, q in queues.items():
             while len(q) > depth:
