@@ -22,7 +22,7 @@ def add_parser(sub):
     from puma_fuzzy_ctc.benchmarks.load import DEFAULT_PERIOD_MS, DEFAULT_PRIORITY
     p = sub.add_parser(
         'load', help='take a share of every CPU in bursts (a busy host on purpose)',
-        description='Take SHARE %% of every CPU in bursts at SCHED_FIFO priority above the '
+        description='Take SHARE % of every CPU in bursts at SCHED_FIFO priority above the '
                     'nodes (a busy host on purpose), while COMMAND runs (after --) or for '
                     '--duration seconds; print the busy and steal shares of the window.')
     p.add_argument('--share', required=True, help='percent of each CPU to take, 0..95')

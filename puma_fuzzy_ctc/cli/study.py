@@ -37,11 +37,11 @@ def add_parser(sub):
                     'of initial errors per joint, which runs converge with the torque '
                     'limits, each mode. heldout: the per-seed gains of a table2 result '
                     '(--from-json) on steps of 0.1, 0.5, 1.5 rad, a sinusoid, a plant '
-                    '30 %% heavier or lighter, and the 1 rad step on the MuJoCo plant '
+                    '30 % heavier or lighter, and the 1 rad step on the MuJoCo plant '
                     'without and with a 2.5 kg payload, with paired verdicts. mismatch: '
                     'each mode, '
                     'default and tuned (--gains, default docs/tuned_gains.yaml) gains, '
-                    'against the MuJoCo plant with friction, a payload, links off by 30 %%.')
+                    'against the MuJoCo plant with friction, a payload, links off by 30 %.')
     p.add_argument('study', choices=STUDIES, help='which study')
     p.add_argument('--seeds', type=int, nargs='+', default=list(range(8)),
                    help='tuner seeds (default: 0..7; the paired Wilcoxon verdicts need at '

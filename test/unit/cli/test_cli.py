@@ -180,3 +180,12 @@ def test_run_refuses_a_misspelt_params_file_name_before_any_process(tmp_path):
     assert len(lines) == 1 and "did you mean 'gains.pd.kp'?" in lines[0], res.stderr
     assert 'running' not in res.stdout  # refused before the run began
     assert not (tmp_path / 'out').exists() or not any((tmp_path / 'out').iterdir())
+
+
+def test_every_help_text_reads_as_written():
+    """argparse %-formats argument help but not descriptions: no '%%' left in either."""
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == 'command')
+    texts = [parser.format_help()] + [p.format_help() for p in sub.choices.values()]
+    for text in texts:
+        assert '%%' not in text, text[:200]
