@@ -144,6 +144,8 @@ def test_activated_by_hand_the_controller_approaches_from_where_the_arm_stands(
         # the hardware profile's start: configured, then nothing until a person activates
         peer.wait_for(lambda: peer.state_of('controller') == 'inactive', 60, procs,
                       'the controller configured itself')
+        # a state at this probe before the activation: the pose before the first answer
+        peer.wait_for(lambda: peer.states, 60, procs, 'a state at the probe')
         peer.spin(0.5)
         assert not cmds                                    # nothing moves by itself
         assert peer.transition('controller', ACTIVATE)
@@ -181,8 +183,12 @@ def test_activated_by_hand_the_controller_approaches_from_where_the_arm_stands(
     target = _target()
     move = np.abs(target - np.array(STAND))
     assert np.all(np.abs(q[-1] - target) <= 0.02 * move), (q[-1], target)
-    # the arm stood where it was put until the controller answered
-    assert_allclose(run.q[run.stamp <= t0][-1], STAND, atol=1e-3)
+    # the arm stood where it was put until the controller answered: the last state at or
+    # before the one it answered, of either reader (on a busy host the recorder's reader
+    # matched the plant's writer only after the activation once, so its bag began after t0)
+    before = [s for s in seen if s <= t0]
+    assert before, 'neither reader received a state at or before the one answered first'
+    assert_allclose(seen[max(before)][0], STAND, atol=1e-3)
     print(f'\napproach after activation: {stamps.size} states ({window.sum()} in the bag, '
           f'largest gap {gap_ms:.0f} ms) '
           f'over {(stamps[-1] - t0) * 1e-9:.3f} s (planned {planned:.3f} s + 1 s); '
