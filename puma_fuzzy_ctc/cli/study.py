@@ -22,26 +22,30 @@ STUDIES = ('lyapunov-tables', 'table2', 'robustness', 'effort', 'stability', 'he
            'mismatch')
 
 
+#: ``study --help``: what each study does (argparse does not %-format a description).
+_DESCRIPTION = ('lyapunov-tables: the four rule tables that meet the Lyapunov condition '
+                '(config/rules/), lyapunov mode, default gains and gains tuned per '
+                'table. table2: the three modes with their tuned gains, error per link '
+                'on step and ramp, nominal and uncertain, with the per-link ranking. '
+                'Both tune with the prisoner\'s-dilemma game (fuzzy update) once per '
+                'seed and report the mean and the spread over the seeds; table2 also '
+                'writes table2_gains.yaml (each mode\'s lowest-cost seed). robustness: '
+                'the gains of --gains under joint friction, sensor noise and delay. '
+                'effort: the modes scaled to the same RMS torque. stability: from a grid '
+                'of initial errors per joint, which runs converge with the torque '
+                'limits, each mode. heldout: the per-seed gains of a table2 result '
+                '(--from-json) on steps of 0.1, 0.5, 1.5 rad, a sinusoid, a plant '
+                '30 % heavier or lighter, and the 1 rad step on the MuJoCo plant '
+                'without and with a 2.5 kg payload, with paired verdicts. mismatch: '
+                'each mode, default and tuned (--gains, default docs/tuned_gains.yaml) '
+                'gains, against the MuJoCo plant with friction, a payload, links off by '
+                '30 %.')
+
+
 def add_parser(sub):
     p = sub.add_parser(
         'study', help='seeded studies: the admissible Lyapunov tables, the paper\'s Table 2',
-        description='lyapunov-tables: the four rule tables that meet the Lyapunov condition '
-                    '(config/rules/), lyapunov mode, default gains and gains tuned per '
-                    'table. table2: the three modes with their tuned gains, error per link '
-                    'on step and ramp, nominal and uncertain, with the per-link ranking. '
-                    'Both tune with the prisoner\'s-dilemma game (fuzzy update) once per '
-                    'seed and report the mean and the spread over the seeds; table2 also '
-                    'writes table2_gains.yaml (each mode\'s lowest-cost seed). robustness: '
-                    'the gains of --gains under joint friction, sensor noise and delay. '
-                    'effort: the modes scaled to the same RMS torque. stability: from a grid '
-                    'of initial errors per joint, which runs converge with the torque '
-                    'limits, each mode. heldout: the per-seed gains of a table2 result '
-                    '(--from-json) on steps of 0.1, 0.5, 1.5 rad, a sinusoid, a plant '
-                    '30 % heavier or lighter, and the 1 rad step on the MuJoCo plant '
-                    'without and with a 2.5 kg payload, with paired verdicts. mismatch: '
-                    'each mode, '
-                    'default and tuned (--gains, default docs/tuned_gains.yaml) gains, '
-                    'against the MuJoCo plant with friction, a payload, links off by 30 %.')
+        description=_DESCRIPTION)
     p.add_argument('study', choices=STUDIES, help='which study')
     p.add_argument('--seeds', type=int, nargs='+', default=list(range(8)),
                    help='tuner seeds (default: 0..7; the paired Wilcoxon verdicts need at '

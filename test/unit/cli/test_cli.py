@@ -183,7 +183,7 @@ def test_run_refuses_a_misspelt_params_file_name_before_any_process(tmp_path):
 
 
 def test_every_help_text_reads_as_written():
-    """argparse %-formats argument help but not descriptions: no '%%' left in either."""
+    """No '%%' in any help text: argparse %-formats argument help, not descriptions."""
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == 'command')
     texts = [parser.format_help()] + [p.format_help() for p in sub.choices.values()]
