@@ -396,7 +396,7 @@ def test_a_stopped_recorder_holds_a_lockstep_run_back(tmp_path, lead, domain):
     Nothing else paces lockstep (about 4000 steps/s), and a writer keeps its last 100
     samples. With the pace (``lockstep_pace_lead`` 60, the default) the plant waits for the
     recorder's progress and the bag has every state, command and /clock, however long the
-    recorder was off the CPU. Without it (lead 0) the plant runs on and the bag has a gap
+    recorder was off the CPU. Without it (lead 0) the plant runs on and the bag misses states
     whenever the plant stepped more than a writer keeps while the recorder was stopped: the
     loss a starved recorder had (issue 25), which shows this test sees it.
     """
@@ -445,4 +445,5 @@ def test_a_stopped_recorder_holds_a_lockstep_run_back(tmp_path, lead, domain):
         assert set(range(n)) <= labelled and clock == n
         assert not any(s['lost'] for s in run.recorder_stats['topics'].values())
     elif steps['continued'] - steps['stopped'] > 150:   # a writer keeps 100
-        assert stamps.size < n + 1 and np.any(np.diff(stamps) > 1)
+        # states lost: a gap, or a bag cut short (once: 0..1224 of 5000, no gap)
+        assert stamps.size < n + 1
