@@ -139,8 +139,7 @@ class PlantNode(PlantIO, ManagedNode):
         self._forward = c.command_semantics == 'forward'
         self._watch.configure(self._dt_ns, int(c.command_timeout * _NS), held=self._forward)
         self._watch.reset(0)
-        self._pace.configure(c.lockstep_pace_lead * self._dt_ns if self._lockstep else 0,
-                             int(c.lockstep_pace_timeout * _NS))
+        self._configure_pace(c)
         self._pace.reset()
         self._paused = c.pause_states
         # states, commands and /clock go out and come in as CDR bytes (bags/codec.py)
@@ -280,8 +279,7 @@ class PlantNode(PlantIO, ManagedNode):
             return
         self._watch.configure(self._dt_ns, int(new.command_timeout * _NS), self._forward)
         self._lock_timeout_ns = int(new.lockstep_timeout * _NS)
-        self._pace.configure(new.lockstep_pace_lead * self._dt_ns if self._lockstep else 0,
-                             int(new.lockstep_pace_timeout * _NS))
+        self._configure_pace(new)
         self._plant.set_drive(_drive(new))
         if new.pause_states != self._paused:
             self._paused = new.pause_states
@@ -315,12 +313,15 @@ class PlantNode(PlantIO, ManagedNode):
             if not self._step(tau, self._t0 + (self._plant.steps + 1) * self._dt_ns):
                 return
 
+    def _configure_pace(self, c):
+        """Set the recorder pace from `PlantConfig` ``c`` (lockstep only; else off)."""
+        self._pace.configure(c.lockstep_pace_lead * self._dt_ns if self._lockstep else 0,
+                             int(c.lockstep_pace_timeout * _NS))
+
     def _watchdog(self):
         now = time.perf_counter_ns()
         if self._pace.waiting:   # the controller answered; the recorder is behind
-            tau = self._pace.release(self._last_stamp, now)
-            if tau is not None and self.running:
-                self._step(tau, self._last_stamp + self._dt_ns)
+            self._release_kept(now)
             return
         waited = now - self._last_pub
         if self.running and self._watch.lockstep_timed_out(waited, self._lock_timeout_ns):

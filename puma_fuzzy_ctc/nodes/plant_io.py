@@ -162,7 +162,11 @@ class PlantIO:
     def _on_progress(self, msg):
         """Lockstep: the recorder's progress; step with a kept-back command once it may go."""
         self._pace.report(msg.sec * 1_000_000_000 + msg.nanosec)
-        tau = self._pace.release(self._last_stamp, time.perf_counter_ns())
+        self._release_kept(time.perf_counter_ns())
+
+    def _release_kept(self, now):
+        """Step with the command kept back for the recorder, if it may go now."""
+        tau = self._pace.release(self._last_stamp, now)
         if tau is not None and self.running:
             self._step(tau, self._last_stamp + self._dt_ns)
 
