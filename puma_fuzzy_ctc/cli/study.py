@@ -82,6 +82,10 @@ def add_parser(sub):
     p.add_argument('--from-json', default='', metavar='FILE',
                    help='table2, lyapunov-tables: judge the per-seed errors of an earlier '
                         'result FILE again with --test and --alpha instead of tuning')
+    p.add_argument('--boxes-from', default='', metavar='FILE',
+                   help="table2, lyapunov-tables: start each mode's search in its last box "
+                        "of an earlier table2 result FILE (a smaller budget's) instead of "
+                        'its default box')
     p.add_argument('--out', default='results/study', metavar='DIR',
                    help='directory for <study>.json and <study>.md (default results/study)')
     from puma_fuzzy_ctc.cli._cluster_args import add_cluster_arguments
@@ -96,11 +100,13 @@ def _write_best_gains(path, result):
 
 
 def _settings(args):
-    from puma_fuzzy_ctc.tuning.studies import StudySettings
+    from puma_fuzzy_ctc.tuning.studies import StudySettings, start_boxes_from
+    boxes = start_boxes_from(_read_result(args.boxes_from)) if args.boxes_from else {}
     return StudySettings(seeds=tuple(args.seeds), population=args.population,
                          generations=args.generations, b=args.b, draws=args.draws,
                          draw_seed=args.draw_seed, pd_box=args.pd_box, test=args.test,
-                         alpha=args.alpha, open_rounds=args.open_rounds).validate()
+                         alpha=args.alpha, open_rounds=args.open_rounds,
+                         start_boxes=boxes).validate()
 
 
 def _read_result(path):

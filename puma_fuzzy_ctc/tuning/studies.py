@@ -19,7 +19,7 @@ by tuner seed): one verdict object per pair, no chaining of neighbours.
 Every setting and seed is returned with the results (`StudySettings.to_dict`).
 """
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -35,7 +35,7 @@ from puma_fuzzy_ctc.tuning.search import DEFAULT_UPDATE, default_bounds, tune
 
 __all__ = ['StudySettings', 'link_errors', 'tuned_gains', 'lyapunov_tables_study',
            'table2_study', 'verdicts', 'rankings', 'reverdict', 'at_bound', 'CASES',
-           'AT_BOUND_MARGIN']
+           'AT_BOUND_MARGIN', 'start_boxes_from']
 
 #: Plant cases of the tables: the nominal plant and the mean over uncertain draws.
 CASES = ('nominal', 'uncertain')
@@ -123,6 +123,10 @@ class StudySettings:
     #: of that mode is tuned again; the last round's box and flags are written out
     open_rounds: int = 0
     open_factor: float = 4.0
+    #: ``{mode: {gain: [low, high]}}``: the box a mode's first round searches instead of
+    #: its default (`start_boxes_from`: the last boxes of an earlier table2 result, so a
+    #: larger budget starts where the earlier one ended its widening)
+    start_boxes: dict = field(default_factory=dict)
 
     def validate(self):
         if self.pd_box not in PD_BOXES:
@@ -217,10 +221,40 @@ def _tune_seeds(mode, settings, rules, progress, label, bounds, cluster):
                                     for seed in settings.seeds])
 
 
+def _start_box(mode, settings):
+    """Return the first round's box of ``mode``: the study's start box, else the default."""
+    if mode in settings.start_boxes:
+        return {k: tuple(v) for k, v in settings.start_boxes[mode].items()}
+    return _bounds(mode, settings) or default_bounds(mode)
+
+
+def start_boxes_from(result):
+    """
+    Return the last search box of every mode of an earlier `table2_study` result.
+
+    Raises `UserError` naming the problem when ``result`` is not such a result.
+    """
+    modes = result.get('modes') if isinstance(result, dict) else None
+    if not isinstance(modes, dict) or not modes:
+        raise UserError('--boxes-from needs a `study table2` result (its JSON has "modes")')
+    out = {}
+    for mode, entry in modes.items():
+        box = entry.get('bounds') if isinstance(entry, dict) else None
+        try:
+            out[mode] = {k: [float(v[0]), float(v[1])] for k, v in box.items()}
+        except (AttributeError, TypeError, IndexError, ValueError):
+            raise UserError(f'--boxes-from: mode {mode!r} has no readable "bounds" '
+                            f'({{gain: [low, high]}}); give a table2 result') from None
+        if any(not 0 < lo < hi for lo, hi in out[mode].values()):
+            raise UserError(f'--boxes-from: mode {mode!r} has a bound that is not '
+                            f'0 < low < high: {out[mode]}')
+    return out
+
+
 def _tuned_entry(mode, settings, rules, progress, label, cluster=None):
     from puma_fuzzy_ctc.evaluation.cluster import Cluster
     cluster = cluster or Cluster()
-    bounds = _bounds(mode, settings) or default_bounds(mode)
+    bounds = _start_box(mode, settings)
     boxes = []
     for round_ in range(settings.open_rounds + 1):
         results = _tune_seeds(mode, settings, rules, progress, label, bounds, cluster)

@@ -75,3 +75,25 @@ def test_unwritable_out_fails_before_tuning(monkeypatch, capsys):
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'is not writable' in err[0] and '--out' in err[0]
+
+
+def test_boxes_from_reaches_the_study_and_a_bad_file_fails_first(monkeypatch, capsys,
+                                                                 tmp_path):
+    seen = {}
+
+    def study(settings, **kwargs):
+        seen['boxes'] = settings.start_boxes
+        raise SystemExit(0)
+
+    monkeypatch.setattr('puma_fuzzy_ctc.tuning.studies.table2_study', study)
+    earlier = tmp_path / 'table2.json'
+    earlier.write_text('{"modes": {"pd": {"bounds": {"kp": [10, 4000], "kd": [2, 800]}}}}')
+    with pytest.raises(SystemExit):
+        cli_main(['study', 'table2', '--modes', 'pd', '--boxes-from', str(earlier),
+                  '--out', str(tmp_path / 'out')])
+    assert seen['boxes'] == {'pd': {'kp': [10.0, 4000.0], 'kd': [2.0, 800.0]}}
+    monkeypatch.setattr('puma_fuzzy_ctc.tuning.studies.table2_study', _no_study)
+    code = cli_main(['study', 'table2', '--modes', 'pd', '--boxes-from',
+                     str(tmp_path / 'nope.json'), '--out', str(tmp_path / 'out')])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and 'nope.json' in err[0]
