@@ -19,7 +19,7 @@ __all__ = ['add_parser', 'tables_markdown', 'table2_markdown', 'robustness_markd
            'effort_markdown']
 
 STUDIES = ('lyapunov-tables', 'table2', 'robustness', 'effort', 'stability', 'heldout',
-           'mismatch')
+           'mismatch', 'budget')
 
 
 #: ``study --help``: what each study does (argparse does not %-format a description).
@@ -39,7 +39,9 @@ _DESCRIPTION = ('lyapunov-tables: the four rule tables that meet the Lyapunov co
                 'without and with a 2.5 kg payload, with paired verdicts. mismatch: '
                 'each mode, default and tuned (--gains, default docs/tuned_gains.yaml) '
                 'gains, against the MuJoCo plant with friction, a payload, links off by '
-                '30 %.')
+                '30 %. budget: table2 results of growing budget (--results), the '
+                'verdicts that change from each budget to the next and whether the '
+                'tuned costs still fall.')
 
 
 def add_parser(sub):
@@ -86,6 +88,8 @@ def add_parser(sub):
                    help="table2, lyapunov-tables: start each mode's search in its last box "
                         "of an earlier table2 result FILE (a smaller budget's) instead of "
                         'its default box')
+    p.add_argument('--results', nargs='+', default=[], metavar='FILE',
+                   help='budget: table2 result files in order of growing budget')
     p.add_argument('--out', default='results/study', metavar='DIR',
                    help='directory for <study>.json and <study>.md (default results/study)')
     from puma_fuzzy_ctc.cli._cluster_args import add_cluster_arguments
@@ -126,6 +130,11 @@ def _study(args, out, progress, cluster):
             raise UserError('heldout needs --from-json TABLE2_JSON (a `study table2` result)')
         result = heldout_study(_read_result(args.from_json), args.test, args.alpha)
         return result, reports.heldout_markdown(result)
+    if args.study == 'budget':
+        from puma_fuzzy_ctc.tuning.budget import budget_markdown, budget_study
+        result = budget_study([(f, _read_result(f)) for f in args.results], args.test,
+                              args.alpha)
+        return result, budget_markdown(result)
     if args.from_json:
         if args.study not in ('table2', 'lyapunov-tables'):
             raise UserError('--from-json goes with table2, lyapunov-tables or heldout')

@@ -1,0 +1,152 @@
+"""
+Whether Table 2's ranking still changes with the tuning budget (issue 22, item 2).
+
+`budget_study` reads `study table2` results of growing budget (population x generations),
+each with its paired verdicts (`tuning.studies.verdicts`), and reports for each:
+
+* its budget, seeds, and whether every mode's box was open in its last round (no tuned
+  gain of any seed within `studies.AT_BOUND_MARGIN` of a bound);
+* the verdicts that are not ties;
+* against the previous budget, every verdict that changed (the same scenario, plant case,
+  link and pair of modes, judged at both budgets);
+* per mode, the tuned cost (the ITAE sum the tuner minimises) per seed, and against the
+  previous budget a paired test over the seeds of that cost: whether the larger budget
+  still found lower costs.
+
+The ranking has stopped changing with the budget at the first budget whose verdicts are
+those of the next larger one (``settled_at``). Results with other scenarios, plant cases
+or modes cannot be compared and are refused with one line naming the file.
+"""
+
+from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.evaluation.paired import paired_verdict
+
+__all__ = ['budget_study', 'budget_markdown', 'verdict_map']
+
+
+def verdict_map(result):
+    """
+    Return ``{(scenario, case, link, a, b): verdict}`` of a table2 result, ``a < b`` by name.
+
+    The pair is put in name order and its verdict turned with it, so two results that list
+    the modes in another order map to the same keys.
+    """
+    out = {}
+    flip = {'<': '>', '>': '<', '~': '~'}
+    for scenario, cases in (result.get('verdicts') or {}).items():
+        for case, links in cases.items():
+            for j, pairs in enumerate(links):
+                for v in pairs:
+                    a, b, verdict = v['a'], v['b'], v['verdict']
+                    if a > b:
+                        a, b, verdict = b, a, flip[verdict]
+                    out[(scenario, case, j + 1, a, b)] = verdict
+    return out
+
+
+def _entry(name, result):
+    settings, modes = result['settings'], result['modes']
+    verdicts = verdict_map(result)
+    return {
+        'name': name,
+        'population': settings['population'], 'generations': settings['generations'],
+        'evaluations_per_seed': settings['population'] * settings['generations'],
+        'seeds': list(settings['seeds']), 'modes': sorted(modes),
+        'open': {m: not e['boxes'][-1]['any_at_bound'] for m, e in modes.items()},
+        'verdicts': len(verdicts),
+        'not_ties': [list(k) + [v] for k, v in sorted(verdicts.items()) if v != '~'],
+        'cost': {m: [e['gains'][str(s)]['cost'] for s in settings['seeds']]
+                 for m, e in modes.items()},
+    }
+
+
+def _check(name, result):
+    if not isinstance(result, dict) or 'modes' not in result or not result.get('verdicts'):
+        raise UserError(f'{name}: not a `study table2` result with paired verdicts (needs '
+                        f'"modes" and "verdicts"; rerun it with 6 or more seeds)')
+
+
+def _changes(prev, cur, prev_map, cur_map, test, alpha):
+    if set(prev_map) != set(cur_map):
+        raise UserError(f'{cur["name"]} does not judge the same scenarios, cases, links and '
+                        f'modes as {prev["name"]}; give results of one study at other budgets')
+    changed = [list(k) + [prev_map[k], cur_map[k]] for k in sorted(cur_map)
+               if prev_map[k] != cur_map[k]]
+    cost = {}
+    if prev['seeds'] == cur['seeds']:
+        for m in cur['modes']:
+            cost[m] = paired_verdict(cur['name'], prev['name'], cur['cost'][m],
+                                     prev['cost'][m], test, alpha)
+    return {'from': prev['name'], 'to': cur['name'], 'changed': changed,
+            'n_changed': len(changed), 'n_verdicts': len(cur_map), 'cost_verdicts': cost}
+
+
+def budget_study(results, test='wilcoxon', alpha=0.05):
+    """
+    Compare table2 results given in order of growing budget.
+
+    Parameters
+    ----------
+    results : list of (name, dict)
+        Each a name (its file) and a `tuning.studies.table2_study` result.
+    test, alpha : str, float
+        The paired test and level of the cost comparison between budgets.
+
+    Returns
+    -------
+    dict
+        ``budgets`` (one `_entry` each), ``changes`` (between each budget and the one
+        before) and ``settled_at``: the name of the first budget whose verdicts the next
+        one repeats with every box open at both, or None.
+
+    """
+    if len(results) < 2:
+        raise UserError('give at least two table2 results, in order of growing budget')
+    for name, result in results:
+        _check(name, result)
+    entries = [_entry(name, r) for name, r in results]
+    maps = [verdict_map(r) for _, r in results]
+    changes = [_changes(entries[i - 1], entries[i], maps[i - 1], maps[i], test, alpha)
+               for i in range(1, len(entries))]
+    settled = None
+    for i, ch in enumerate(changes):
+        if ch['n_changed'] == 0 and all(entries[i]['open'].values()) \
+                and all(entries[i + 1]['open'].values()):
+            settled = entries[i]['name']
+            break
+    return {'settings': {'test': test, 'alpha': alpha,
+                         'files': [name for name, _ in results],
+                         'rule': 'settled at the first budget whose verdicts the next '
+                                 'budget repeats, every box open at both'},
+            'budgets': entries, 'changes': changes, 'settled_at': settled}
+
+
+def _verdict_text(row):
+    scenario, case, link, a, b, verdict = row[:6]
+    return f'{scenario} {case} link {link}: {a} {verdict} {b}'
+
+
+def budget_markdown(result):
+    """Markdown tables of a `budget_study` result."""
+    lines = ['| budget | evaluations per seed | seeds | every box open | verdicts not ties '
+             '| changed from the budget before |', '|---|---|---|---|---|---|']
+    changed = {c['to']: c['n_changed'] for c in result['changes']}
+    for e in result['budgets']:
+        lines.append(f'| {e["population"]} x {e["generations"]} ({e["name"]}) | '
+                     f'{e["evaluations_per_seed"]} | {len(e["seeds"])} | '
+                     f'{"yes" if all(e["open"].values()) else "no"} | '
+                     f'{len(e["not_ties"])} of {e["verdicts"]} | '
+                     f'{changed.get(e["name"], "-")} |')
+    for e in result['budgets']:
+        lines += ['', f'Not ties at {e["population"]} x {e["generations"]}: '
+                  + ('; '.join(_verdict_text(r) for r in e['not_ties']) or 'none')]
+    for c in result['changes']:
+        lines += ['', f'From {c["from"]} to {c["to"]}: '
+                  + ('; '.join(f'{s} {k} link {j}: {a} {v0} {b} -> {a} {v1} {b}'
+                               for s, k, j, a, b, v0, v1 in c['changed']) or 'no change')]
+        for m, v in c['cost_verdicts'].items():
+            lines.append(f'- {m} tuned cost, larger budget {v["verdict"]} smaller '
+                         f'(p = {v["p_value"]:.2g})')
+    lines += ['', f'Settled at: {result["settled_at"] or "not reached"} '
+              f'({result["settings"]["rule"]}).']
+    return '\n'.join(lines)

@@ -1,0 +1,77 @@
+"""``study budget`` (tuning/budget.py): verdict changes and cost tests between budgets."""
+
+import pytest
+
+from puma_fuzzy_ctc.errors import UserError
+from puma_fuzzy_ctc.tuning.budget import budget_markdown, budget_study, verdict_map
+
+SEEDS = list(range(8))
+
+
+def _verdict(a, b, verdict):
+    return {'a': a, 'b': b, 'verdict': verdict}
+
+
+def _result(population, generations, link1_verdict='~', costs=None, open_=True):
+    """Return a table2 result: modes pd and flc, one scenario, both cases, three links."""
+    costs = costs or {'pd': [1.0] * 8, 'flc': [1.0] * 8}
+    links = [[_verdict('pd', 'flc', link1_verdict)], [_verdict('pd', 'flc', '~')],
+             [_verdict('pd', 'flc', '~')]]
+    return {'settings': {'population': population, 'generations': generations,
+                         'seeds': SEEDS},
+            'modes': {m: {'boxes': [{'any_at_bound': not open_}],
+                          'gains': {str(s): {'cost': c} for s, c in zip(SEEDS, costs[m])}}
+                      for m in ('pd', 'flc')},
+            'verdicts': {'step': {'nominal': links, 'uncertain': links}}}
+
+
+def test_verdict_map_puts_each_pair_in_name_order_and_turns_its_verdict():
+    m = verdict_map(_result(16, 10, '<'))
+    assert m[('step', 'nominal', 1, 'flc', 'pd')] == '>'     # pd < flc, read flc > pd
+    assert len(m) == 6
+
+
+def test_a_budget_whose_verdicts_the_next_repeats_is_where_the_ranking_settled():
+    res = budget_study([('a', _result(16, 10, '<')), ('b', _result(36, 20)),
+                        ('c', _result(64, 30))])
+    first, second = res['changes']
+    assert first['n_changed'] == 2      # link 1, nominal and uncertain
+    assert first['changed'][0] == ['step', 'nominal', 1, 'flc', 'pd', '>', '~']
+    assert second['n_changed'] == 0
+    assert res['settled_at'] == 'b'
+    assert res['budgets'][0]['not_ties'][0] == ['step', 'nominal', 1, 'flc', 'pd', '>']
+    assert res['budgets'][1]['not_ties'] == []
+    assert 'Settled at: b' in budget_markdown(res)
+
+
+def test_no_change_with_a_box_at_a_bound_is_not_settled():
+    res = budget_study([('a', _result(16, 10)), ('b', _result(36, 20, open_=False))])
+    assert res['changes'][0]['n_changed'] == 0 and res['settled_at'] is None
+
+
+def test_the_cost_test_pairs_the_seeds_of_the_two_budgets():
+    lower = {'pd': [0.5 + 0.01 * s for s in SEEDS],
+             'flc': [1.0 + (0.01 if s % 2 else -0.01) for s in SEEDS]}   # 4 up, 4 down
+    res = budget_study([('a', _result(16, 10)), ('b', _result(36, 20, costs=lower))])
+    pd, flc = res['changes'][0]['cost_verdicts']['pd'], res['changes'][0]['cost_verdicts']['flc']
+    assert pd['verdict'] == '<' and pd['p_value'] == pytest.approx(2 / 2 ** 8)  # 8 of 8 lower
+    assert flc['values_b'] == [1.0] * 8 and flc['values_a'] == lower['flc']
+    assert flc['verdict'] == '~' and flc['p_value'] > 0.5
+    assert flc['a'] == 'b' and flc['b'] == 'a'       # the larger budget first
+
+
+@pytest.mark.parametrize('results, match', [
+    ([('a', _result(16, 10))], 'at least two'),
+    ([('a', _result(16, 10)), ('x.json', {'tables': {}})], 'x.json'),
+    ([('a', _result(16, 10)), ('b', {**_result(36, 20), 'verdicts': None})], 'b'),
+])
+def test_results_that_cannot_be_compared_are_one_error(results, match):
+    with pytest.raises(UserError, match=match):
+        budget_study(results)
+
+
+def test_results_of_other_scenarios_are_refused_naming_both():
+    other = _result(36, 20)
+    other['verdicts'] = {'ramp': other['verdicts']['step']}
+    with pytest.raises(UserError, match='b does not judge the same .* as a'):
+        budget_study([('a', _result(16, 10)), ('b', other)])
