@@ -63,7 +63,8 @@ def add_parser(sub):
     p.add_argument('--generations', type=int, default=20, help='generations (default 20)')
     p.add_argument('--b', type=float, default=1.9, help='temptation b (default 1.9)')
     p.add_argument('--modes', nargs='+', default=list(MODES), choices=LAWS, metavar='MODE',
-                   help=f'table2: modes to tune, of {", ".join(LAWS)} (default: '
+                   help=f'table2: modes to tune; budget: modes whose ranking to follow; of '
+                        f'{", ".join(LAWS)} (default: '
                         f'{" ".join(MODES)})')
     p.add_argument('--pd-box', choices=('default', 'matched'), default='default',
                    help="table2: pd's search box; matched widens it to the linearised gains "
@@ -132,8 +133,8 @@ def _study(args, out, progress, cluster):
         return result, reports.heldout_markdown(result)
     if args.study == 'budget':
         from puma_fuzzy_ctc.tuning.budget import budget_markdown, budget_study
-        result = budget_study([(f, _read_result(f)) for f in args.results], args.test,
-                              args.alpha)
+        result = budget_study([(f, _read_result(f)) for f in args.results], args.modes,
+                              args.test, args.alpha)
         return result, budget_markdown(result)
     if args.from_json:
         if args.study not in ('table2', 'lyapunov-tables'):
@@ -149,6 +150,8 @@ def _study(args, out, progress, cluster):
         result = table2_study(_settings(args), modes=tuple(args.modes), progress=progress,
                               cluster=cluster,
                               save=lambda r: partial.write_text(json.dumps(r, indent=1)))
+        if args.boxes_from:
+            result['settings']['boxes_from'] = args.boxes_from
         _write_best_gains(out / 'table2_gains.yaml', result)
         return result, reports.table2_markdown(result)
     if args.gains and not Path(args.gains).is_file():

@@ -24,12 +24,13 @@ from puma_fuzzy_ctc.evaluation.paired import paired_verdict
 __all__ = ['budget_study', 'budget_markdown', 'verdict_map']
 
 
-def verdict_map(result):
+def verdict_map(result, modes=None):
     """
     Return ``{(scenario, case, link, a, b): verdict}`` of a table2 result, ``a < b`` by name.
 
     The pair is put in name order and its verdict turned with it, so two results that list
-    the modes in another order map to the same keys.
+    the modes in another order map to the same keys. With ``modes``, only the pairs of two
+    of them.
     """
     out = {}
     flip = {'<': '>', '>': '<', '~': '~'}
@@ -38,15 +39,22 @@ def verdict_map(result):
             for j, pairs in enumerate(links):
                 for v in pairs:
                     a, b, verdict = v['a'], v['b'], v['verdict']
+                    if modes is not None and not (a in modes and b in modes):
+                        continue
                     if a > b:
                         a, b, verdict = b, a, flip[verdict]
                     out[(scenario, case, j + 1, a, b)] = verdict
     return out
 
 
-def _entry(name, result):
-    settings, modes = result['settings'], result['modes']
-    verdicts = verdict_map(result)
+def _entry(name, result, chosen):
+    settings = result['settings']
+    modes = {m: e for m, e in result['modes'].items() if m in chosen}
+    missing = sorted(set(chosen) - set(modes))
+    if missing:
+        raise UserError(f'{name} has no mode {", ".join(missing)}; choose --modes among '
+                        f'{", ".join(sorted(result["modes"]))}')
+    verdicts = verdict_map(result, chosen)
     return {
         'name': name,
         'population': settings['population'], 'generations': settings['generations'],
@@ -81,7 +89,7 @@ def _changes(prev, cur, prev_map, cur_map, test, alpha):
             'n_changed': len(changed), 'n_verdicts': len(cur_map), 'cost_verdicts': cost}
 
 
-def budget_study(results, test='wilcoxon', alpha=0.05):
+def budget_study(results, modes, test='wilcoxon', alpha=0.05):
     """
     Compare table2 results given in order of growing budget.
 
@@ -89,6 +97,9 @@ def budget_study(results, test='wilcoxon', alpha=0.05):
     ----------
     results : list of (name, dict)
         Each a name (its file) and a `tuning.studies.table2_study` result.
+    modes : sequence of str
+        The modes whose ranking is followed (the verdicts between two of them, their boxes
+        and costs); each result must have them all.
     test, alpha : str, float
         The paired test and level of the cost comparison between budgets.
 
@@ -104,8 +115,9 @@ def budget_study(results, test='wilcoxon', alpha=0.05):
         raise UserError('give at least two table2 results, in order of growing budget')
     for name, result in results:
         _check(name, result)
-    entries = [_entry(name, r) for name, r in results]
-    maps = [verdict_map(r) for _, r in results]
+    modes = tuple(modes)
+    entries = [_entry(name, r, modes) for name, r in results]
+    maps = [verdict_map(r, modes) for _, r in results]
     changes = [_changes(entries[i - 1], entries[i], maps[i - 1], maps[i], test, alpha)
                for i in range(1, len(entries))]
     settled = None
@@ -114,7 +126,7 @@ def budget_study(results, test='wilcoxon', alpha=0.05):
                 and all(entries[i + 1]['open'].values()):
             settled = entries[i]['name']
             break
-    return {'settings': {'test': test, 'alpha': alpha,
+    return {'settings': {'modes': list(modes), 'test': test, 'alpha': alpha,
                          'files': [name for name, _ in results],
                          'rule': 'settled at the first budget whose verdicts the next '
                                  'budget repeats, every box open at both'},

@@ -225,3 +225,33 @@ def test_open_box_mismatch_table_is_the_json():
             (r,) = [r for r in data['rows'] if (r['scenario'], r['condition'], r['gains'],
                                                 r['mode']) == (scenario, cond, 'tuned', mode)]
             assert f"{sum(r['iae']):.3g}" == cell, (scenario, mode, cond)
+
+
+def test_budget_sentences_match_the_json():
+    # docs/tuning.md "Twice the budget": every box open at 64 x 60; the paper's three modes
+    # tie everywhere at 64 x 30 and 64 x 60 and settle at 64 x 30; every seed's cost falls;
+    # with fgs, 5 verdicts change, all of them fgs's
+    data, found = _open_study('paper_study_open_64x60')
+    assert data['settings']['generations'] == 60
+    assert found == {('step', 'nominal', 1, 'pd', '>', 'fgs'),
+                     ('step', 'uncertain', 1, 'pd', '>', 'fgs'),
+                     ('ramp', 'nominal', 3, 'flc', '<', 'fgs'),
+                     ('ramp', 'uncertain', 3, 'flc', '<', 'fgs')}
+    paper = json.loads((DOCS / 'paper_study_budget' / 'budget.json').read_text())
+    assert paper['settings']['modes'] == ['pd', 'flc', 'lyapunov']
+    assert [len(b['not_ties']) for b in paper['budgets']] == [2, 10, 0, 0]
+    assert [c['n_changed'] for c in paper['changes']] == [12, 10, 0]
+    assert paper['settled_at'] == 'docs/paper_study_open_64x30/table2.json'
+    tuning_md = ' '.join((DOCS / 'tuning.md').read_text().split())
+    last = paper['changes'][-1]['cost_verdicts']
+    assert all(v['verdict'] == '<' and v['p_value'] < 0.008 for v in last.values())
+    for mode, before, after in (('pd', '0.1279', '0.1246'), ('flc', '0.1264', '0.1237'),
+                                ('lyapunov', '0.1282', '0.1247')):
+        costs = [b['cost'][mode] for b in paper['budgets'][2:]]
+        assert [f'{sum(c) / len(c):.4f}' for c in costs] == [before, after], mode
+        assert f'{before} -> {after} ({mode})' in tuning_md, mode
+    every = json.loads((DOCS / 'paper_study_budget' / 'all_modes' / 'budget.json').read_text())
+    changed = every['changes'][-1]['changed']
+    assert len(changed) == 5 and all('fgs' in row[3:5] for row in changed)
+    assert every['settled_at'] is None
+    assert every['changes'][-1]['cost_verdicts']['fgs']['verdict'] == '~'
