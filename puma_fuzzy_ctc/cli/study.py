@@ -149,7 +149,10 @@ def _study(args, out, progress, cluster):
         partial = out / 'table2.partial.json'
         result = table2_study(_settings(args), modes=tuple(args.modes), progress=progress,
                               cluster=cluster,
-                              save=lambda r: partial.write_text(json.dumps(r, indent=1)))
+                              save=lambda r: partial.write_text(json.dumps(
+                                  {**r, 'settings': {**r['settings'],
+                                                     'cluster': cluster.to_dict()}},
+                                  indent=1)))
         if args.boxes_from:
             result['settings']['boxes_from'] = args.boxes_from
         _write_best_gains(out / 'table2_gains.yaml', result)
@@ -178,7 +181,12 @@ def _run(args):
     from puma_fuzzy_ctc.cli._cluster_args import cluster_from_args
     with cluster_from_args(args) as cluster:
         result, text = _study(args, out, progress, cluster)
-    result.setdefault('settings', {})['cluster'] = cluster.to_dict()
+    settings = result.setdefault('settings', {})
+    if args.from_json:   # re-judged here: where it was tuned is the file's to say
+        settings['rejudged_from'] = args.from_json
+        settings.setdefault('cluster', {'where': f'not recorded in {args.from_json}'})
+    else:
+        settings['cluster'] = cluster.to_dict()
     if result.get('verdicts') and args.study != 'heldout':
         from puma_fuzzy_ctc.tuning.reports import verdicts_markdown
         text += '\n\nPaired verdicts (' + result['settings']['verdict_rule'] + '):\n\n' \

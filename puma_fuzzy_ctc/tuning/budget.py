@@ -13,9 +13,10 @@ each with its paired verdicts (`tuning.studies.verdicts`), and reports for each:
   previous budget a paired test over the seeds of that cost: whether the larger budget
   still found lower costs.
 
-The ranking has stopped changing with the budget at the first budget whose verdicts are
-those of the next larger one (``settled_at``). Results with other scenarios, plant cases
-or modes cannot be compared and are refused with one line naming the file.
+The ranking has stopped changing with the budget at the first budget whose verdicts every
+larger one repeats (``settled_at``; None when the largest budget still changed one).
+Results with other scenarios, plant cases or modes cannot be compared and are refused
+with one line naming the file.
 """
 
 from puma_fuzzy_ctc.errors import UserError
@@ -120,16 +121,16 @@ def budget_study(results, modes, test='wilcoxon', alpha=0.05):
     maps = [verdict_map(r, modes) for _, r in results]
     changes = [_changes(entries[i - 1], entries[i], maps[i - 1], maps[i], test, alpha)
                for i in range(1, len(entries))]
-    settled = None
-    for i, ch in enumerate(changes):
-        if ch['n_changed'] == 0 and all(entries[i]['open'].values()) \
-                and all(entries[i + 1]['open'].values()):
-            settled = entries[i]['name']
+    settled = None   # the first budget after which no verdict changes, every box open
+    for i in range(len(changes) - 1, -1, -1):
+        if changes[i]['n_changed'] or not all(entries[i + 1]['open'].values()):
             break
+        if all(entries[i]['open'].values()):
+            settled = entries[i]['name']
     return {'settings': {'modes': list(modes), 'test': test, 'alpha': alpha,
                          'files': [name for name, _ in results],
-                         'rule': 'settled at the first budget whose verdicts the next '
-                                 'budget repeats, every box open at both'},
+                         'rule': 'settled at the first budget whose verdicts every larger '
+                                 'budget repeats, every box open at all of them'},
             'budgets': entries, 'changes': changes, 'settled_at': settled}
 
 

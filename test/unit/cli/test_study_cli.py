@@ -97,3 +97,24 @@ def test_boxes_from_reaches_the_study_and_a_bad_file_fails_first(monkeypatch, ca
                      str(tmp_path / 'nope.json'), '--out', str(tmp_path / 'out')])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and 'nope.json' in err[0]
+
+
+def test_a_rejudged_result_keeps_where_it_was_tuned(tmp_path):
+    import json
+    from pathlib import Path
+    source = Path(__file__).resolve().parents[3] / 'docs' / 'paper_study_open' / 'table2.json'
+    earlier = json.loads(source.read_text())
+    earlier['settings']['cluster'] = {'where': 'local dask cluster', 'workers': 2}
+    path = tmp_path / 'earlier.json'
+    path.write_text(json.dumps(earlier))
+    assert cli_main(['study', 'table2', '--from-json', str(path), '--test', 'paired_t',
+                     '--out', str(tmp_path / 'out')]) == 0
+    again = json.loads((tmp_path / 'out' / 'table2.json').read_text())['settings']
+    assert again['cluster'] == {'where': 'local dask cluster', 'workers': 2}
+    assert again['rejudged_from'] == str(path)
+    del earlier['settings']['cluster']
+    path.write_text(json.dumps(earlier))
+    assert cli_main(['study', 'table2', '--from-json', str(path), '--out',
+                     str(tmp_path / 'out')]) == 0
+    again = json.loads((tmp_path / 'out' / 'table2.json').read_text())['settings']
+    assert again['cluster'] == {'where': f'not recorded in {path}'}

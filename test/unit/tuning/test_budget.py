@@ -60,6 +60,13 @@ def test_the_modes_followed_decide_which_verdicts_count():
         budget_study(results, TWO + ('lyapunov',))
 
 
+def test_a_change_at_the_largest_budget_undoes_an_earlier_settling():
+    res = budget_study([('a', _result(16, 10)), ('b', _result(36, 20)),
+                        ('c', _result(64, 30, '<'))], TWO)
+    assert [c['n_changed'] for c in res['changes']] == [0, 2]
+    assert res['settled_at'] is None
+
+
 def test_no_change_with_a_box_at_a_bound_is_not_settled():
     res = budget_study([('a', _result(16, 10)), ('b', _result(36, 20, open_=False))], TWO)
     assert res['changes'][0]['n_changed'] == 0 and res['settled_at'] is None

@@ -228,9 +228,9 @@ def test_open_box_mismatch_table_is_the_json():
 
 
 def test_budget_sentences_match_the_json():
-    # docs/tuning.md "Twice the budget": every box open at 64 x 60; the paper's three modes
-    # tie everywhere at 64 x 30 and 64 x 60 and settle at 64 x 30; every seed's cost falls;
-    # with fgs, 5 verdicts change, all of them fgs's
+    # docs/tuning.md "Twice the budget": every box open at 64 x 60 and 64 x 120; the paper's
+    # three modes tie everywhere at 64 x 30 and 64 x 60, 64 x 120 changes 6 verdicts, so
+    # nothing settled; the costs; with fgs, 5 verdicts change to 64 x 60, all fgs's
     data, found = _open_study('paper_study_open_64x60')
     assert data['settings']['generations'] == 60
     assert found == {('step', 'nominal', 1, 'pd', '>', 'fgs'),
@@ -239,17 +239,33 @@ def test_budget_sentences_match_the_json():
                      ('ramp', 'uncertain', 3, 'flc', '<', 'fgs')}
     paper = json.loads((DOCS / 'paper_study_budget' / 'budget.json').read_text())
     assert paper['settings']['modes'] == ['pd', 'flc', 'lyapunov']
-    assert [len(b['not_ties']) for b in paper['budgets']] == [2, 10, 0, 0]
-    assert [c['n_changed'] for c in paper['changes']] == [12, 10, 0]
-    assert paper['settled_at'] == 'docs/paper_study_open_64x30/table2.json'
+    assert [b['population'] * b['generations'] for b in paper['budgets']][-1] == 7680
+    assert all(all(b['open'].values()) for b in paper['budgets'][2:])
+    assert [len(b['not_ties']) for b in paper['budgets']] == [2, 10, 0, 0, 6]
+    assert [c['n_changed'] for c in paper['changes']] == [12, 10, 0, 6]
+    assert paper['settled_at'] is None
+    # rows: scenario, case, link, a, b (in name order), verdict of a against b
+    assert {tuple(r) for r in paper['budgets'][-1]['not_ties']} == {
+        ('ramp', case, 1, fuzzy, 'pd', '>') for case in ('nominal', 'uncertain')
+        for fuzzy in ('flc', 'lyapunov')} | {
+        ('step', 'nominal', 1, 'lyapunov', 'pd', '>'), ('step', 'nominal', 3, 'flc', 'pd', '<')}
+    # "at no budget is Lyapunov FLCTC below both others on any link"
+    for b in paper['budgets']:
+        beaten = {}
+        for scenario, case, link, a, other, verdict in b['not_ties']:
+            low, high = (a, other) if verdict == '<' else (other, a)
+            beaten.setdefault((scenario, case, link, low), set()).add(high)
+        assert not any(k[3] == 'lyapunov' and len(v) == 2 for k, v in beaten.items())
     tuning_md = ' '.join((DOCS / 'tuning.md').read_text().split())
-    last = paper['changes'][-1]['cost_verdicts']
-    assert all(v['verdict'] == '<' and v['p_value'] < 0.008 for v in last.values())
+    sixty = paper['changes'][2]['cost_verdicts']
+    assert all(v['verdict'] == '<' and v['p_value'] < 0.008 for v in sixty.values())
     for mode, before, after in (('pd', '0.1279', '0.1246'), ('flc', '0.1264', '0.1237'),
                                 ('lyapunov', '0.1282', '0.1247')):
-        costs = [b['cost'][mode] for b in paper['budgets'][2:]]
+        costs = [b['cost'][mode] for b in paper['budgets'][2:4]]
         assert [f'{sum(c) / len(c):.4f}' for c in costs] == [before, after], mode
         assert f'{before} -> {after} ({mode})' in tuning_md, mode
+    last = {m: v['verdict'] for m, v in paper['changes'][3]['cost_verdicts'].items()}
+    assert last == {'pd': '~', 'flc': '<', 'lyapunov': '<'}
     every = json.loads((DOCS / 'paper_study_budget' / 'all_modes' / 'budget.json').read_text())
     changed = every['changes'][-1]['changed']
     assert len(changed) == 5 and all('fgs' in row[3:5] for row in changed)
