@@ -230,7 +230,8 @@ def test_open_box_mismatch_table_is_the_json():
 def test_budget_sentences_match_the_json():
     # docs/tuning.md "Twice the budget": every box open at 64 x 60 and 64 x 120; the paper's
     # three modes tie everywhere at 64 x 30 and 64 x 60, 64 x 120 changes 6 verdicts, so
-    # nothing settled; the costs; with fgs, 5 verdicts change to 64 x 60, all fgs's
+    # nothing settled; the costs; with fgs, 5 verdicts change to 64 x 60, all fgs's, and
+    # 12 to 64 x 120, 6 of them fgs's
     data, found = _open_study('paper_study_open_64x60')
     assert data['settings']['generations'] == 60
     assert found == {('step', 'nominal', 1, 'pd', '>', 'fgs'),
@@ -267,7 +268,15 @@ def test_budget_sentences_match_the_json():
     last = {m: v['verdict'] for m, v in paper['changes'][3]['cost_verdicts'].items()}
     assert last == {'pd': '~', 'flc': '<', 'lyapunov': '<'}
     every = json.loads((DOCS / 'paper_study_budget' / 'all_modes' / 'budget.json').read_text())
-    changed = every['changes'][-1]['changed']
-    assert len(changed) == 5 and all('fgs' in row[3:5] for row in changed)
+    to_60, to_120 = every['changes'][2]['changed'], every['changes'][3]['changed']
+    assert len(to_60) == 5 and all('fgs' in row[3:5] for row in to_60)
+    assert len(to_120) == 12 and sum('fgs' in row[3:5] for row in to_120) == 6
     assert every['settled_at'] is None
-    assert every['changes'][-1]['cost_verdicts']['fgs']['verdict'] == '~'
+    assert all(all(b['open'].values()) for b in every['budgets'][2:])
+    assert every['changes'][2]['cost_verdicts']['fgs']['verdict'] == '~'
+    fgs_120 = every['changes'][3]['cost_verdicts']['fgs']
+    assert fgs_120['verdict'] == '<' and f"p = {fgs_120['p_value']:.2g})" in tuning_md
+    assert [sum('fgs' in row[3:5] for row in b['not_ties'])
+            for b in every['budgets'][3:]] == [4, 2]
+    assert [f"{sum(b['cost']['fgs']) / 8:.4f}" for b in every['budgets'][2:]] == [
+        '0.1286', '0.1258', '0.1235']
