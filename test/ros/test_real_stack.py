@@ -210,12 +210,16 @@ def test_controller_sigkill_leaves_the_last_law_torque_applied(tmp_path, procs, 
     t_kill = time.monotonic()
     ctrl.wait(timeout=5)
     peer.spin(0.2)                       # commands in flight land
-    last = np.array(peer.commands_on[CMD][-1][1])
     n = len(peer.states)
     _wait(peer, lambda: len(peer.states) > n + 200, 30, (plant,), 'states after the kill')
     after = peer.states[n:]
     effort = np.array([s.effort for s in after])
+    # one law torque held for good; not necessarily the probe's last: the plant and the
+    # probe are two readers, and the last samples of a killed writer can reach one only
+    last = effort[0]
     np.testing.assert_array_equal(effort, np.broadcast_to(last, effort.shape))
+    sent = [np.array(c[1]) for c in peer.commands_on[CMD]]
+    assert any(np.array_equal(last, c) for c in sent[-100:]), (last, sent[-1])
     q = np.array([s[2] for s in after])
     span = (after[-1][1] - after[0][1]) / _NS
     print(f'\ncontroller SIGKILL: the plant applied the last law torque '
