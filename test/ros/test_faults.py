@@ -302,7 +302,8 @@ def test_plant_clamps_torque_and_stops_at_joint_limits(tmp_path, domain_id, proc
     huge = (1e4, 1e4, -1e4)
     for k in range(600):
         probe.cmd_pub.publish(probe.command(huge if k != 300 else (float('nan'), 0, 0)))
-        probe.spin(0.002)
+        # the plant keeps the latest command only: give the bad one time to be taken
+        probe.spin(0.002 if k != 300 else 0.05)
     probe.spin(0.1)
     states = probe.states
     eff = np.array([s[4] for s in states[len(states) // 2:]])
@@ -315,7 +316,7 @@ def test_plant_clamps_torque_and_stops_at_joint_limits(tmp_path, domain_id, proc
     # joints 1 and 2 driven positive, joint 3 negative: each ends at its stop, at rest
     np.testing.assert_allclose(q[-1], (hi[0], hi[1], lo[2]), rtol=0, atol=1e-12)
     np.testing.assert_allclose(qd[-1], 0.0, atol=1e-12)
-    probe.wait_for(lambda: probe.figure(PLANT_STATUS, 'bad_commands') != 'nan'
+    probe.wait_for(lambda: _count(probe, 'bad_commands') >= 1
                    and _count(probe, 'limit_hits') > 0, 30, alive(plant), 'plant figures')
     assert int(float(probe.figure(PLANT_STATUS, 'bad_commands'))) == 1
     assert _count(probe, 'limit_hits') > 0 and _count(probe, 'clamped_steps') > 0
