@@ -117,7 +117,13 @@ def budget_study(results, modes, test='wilcoxon', alpha=0.05):
     for name, result in results:
         _check(name, result)
     modes = tuple(modes)
-    entries = [_entry(name, r, modes) for name, r in results]
+    entries = []
+    for name, r in results:
+        try:
+            entries.append(_entry(name, r, modes))
+        except (KeyError, TypeError, AttributeError) as exc:
+            raise UserError(f'{name}: not a `study table2` result (unreadable: {exc!r}); give the '
+                            f'table2.json a `study table2` run wrote') from None
     maps = [verdict_map(r, modes) for _, r in results]
     changes = [_changes(entries[i - 1], entries[i], maps[i - 1], maps[i], test, alpha)
                for i in range(1, len(entries))]

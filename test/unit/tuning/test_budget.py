@@ -87,6 +87,8 @@ def test_the_cost_test_pairs_the_seeds_of_the_two_budgets():
     ([('a', _result(16, 10))], 'at least two'),
     ([('a', _result(16, 10)), ('x.json', {'tables': {}})], 'x.json'),
     ([('a', _result(16, 10)), ('b', {**_result(36, 20), 'verdicts': None})], 'b'),
+    ([('a', _result(16, 10)), ('heldout.json', {**_result(36, 20), 'settings': {}})],
+     'heldout.json: not a `study table2` result'),
 ])
 def test_results_that_cannot_be_compared_are_one_error(results, match):
     with pytest.raises(UserError, match=match):
