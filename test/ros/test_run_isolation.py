@@ -21,6 +21,7 @@ import pytest
 
 from puma_fuzzy_ctc.bags import read_run
 from puma_fuzzy_ctc.control.reference import load_scenario
+from puma_fuzzy_ctc.graph.domain import PROBE_WINDOW
 from puma_fuzzy_ctc.graph.launcher import run_graph, stop_process
 from puma_fuzzy_ctc.wire import PLANT_STATUS
 
@@ -214,6 +215,49 @@ def test_a_graph_that_joins_during_the_run_stops_it(tmp_path, domain_id):
     assert '\n' not in str(err.value)
 
 
+def _missed_probe_attempt(out, domain_id, monkeypatch):
+    """
+    One run against a ``/controller`` already in the domain, with the launcher's probe blind.
+
+    Return (error, seen, checked, watched): the LaunchError, the monitor's first sighting of
+    the other graph, the end of `check_alone` (monotonic s, None when never) and how long
+    the monitor had watched the domain when the check ended.
+    """
+    from puma_fuzzy_ctc.errors import LaunchError
+    from puma_fuzzy_ctc.graph import launcher
+    from puma_fuzzy_ctc.graph.launcher import ros_environment
+    from puma_fuzzy_ctc.graph.monitor import GraphMonitor
+    times = {'seen': None, 'checked': None, 'watched': None}
+    foreign, check_alone = GraphMonitor._foreign, GraphMonitor.check_alone
+
+    def watched_foreign(self, own=None):
+        found = foreign(self, own)
+        if found and times['seen'] is None:
+            times['seen'] = time.monotonic()
+        return found
+
+    def timed_check_alone(self, source, timeout):
+        try:
+            return check_alone(self, source, timeout)
+        finally:
+            times['checked'] = time.monotonic()
+            times['watched'] = times['checked'] - self._t_monitor
+    monkeypatch.setattr(launcher.Graph, 'other_graph', lambda self, window=0.0: [])
+    monkeypatch.setattr(GraphMonitor, '_foreign', watched_foreign)
+    monkeypatch.setattr(GraphMonitor, 'check_alone', timed_check_alone)
+    other = subprocess.Popen([sys.executable, '-c', _INTRUDER, 'controller'],
+                             env=ros_environment(domain_id), stdout=subprocess.PIPE,
+                             stderr=subprocess.DEVNULL, start_new_session=True, text=True)
+    try:
+        # the intruder is there before the run starts (its start took over 1 s in CI)
+        _wait_ready(other)
+        with pytest.raises(LaunchError) as err:
+            run_graph(out, 'pd', load_scenario('step'), 2.0, domain_id=domain_id)
+    finally:
+        stop_process(other)
+    return err.value, times['seen'], times['checked'], times['watched']
+
+
 def test_a_graph_the_probe_missed_is_refused_before_any_service_call(tmp_path, domain_id,
                                                                      monkeypatch):
     """
@@ -222,26 +266,28 @@ def test_a_graph_the_probe_missed_is_refused_before_any_service_call(tmp_path, d
     Discovery of a node already in the domain takes about 2 s in one start of four here;
     a probe that misses it (made blind here) must not let the run call the other graph's
     services: before the first call (our nodes listed, the domain watched `PROBE_WINDOW`
-    s in all) the second ``/controller`` refuses the run.
+    s in all) the second ``/controller`` refuses the run. On a loaded host discovery can
+    take longer than that window (seen once in CI: the run went on and the mid-run watch
+    stopped it); an attempt whose first sighting came after `check_alone` had ended says
+    nothing about the check and is repeated, up to three times. A sighting before the check
+    ended that did not refuse the run fails at once.
     """
-    from puma_fuzzy_ctc.errors import LaunchError
-    from puma_fuzzy_ctc.graph import launcher
-    from puma_fuzzy_ctc.graph.launcher import ros_environment
-    monkeypatch.setattr(launcher.Graph, 'other_graph', lambda self, window=0.0: [])
-    other = subprocess.Popen([sys.executable, '-c', _INTRUDER, 'controller'],
-                             env=ros_environment(domain_id), stdout=subprocess.PIPE,
-                             stderr=subprocess.DEVNULL, start_new_session=True, text=True)
-    try:
-        # the intruder is there before the run starts (its start took over 1 s in CI)
-        _wait_ready(other)
-        with pytest.raises(LaunchError) as err:
-            run_graph(tmp_path / 'bag', 'pd', load_scenario('step'), 2.0,
-                      domain_id=domain_id)
-    finally:
-        stop_process(other)
-    print(f'\nmissed by the probe: {err.value}')
-    text = str(err.value)
-    assert f'ROS domain {domain_id}' in text and 'another graph' in text, text
-    assert '/controller (a second one)' in text and '\n' not in text
-    log = (tmp_path / 'bag.logs' / 'controller.log').read_text()
-    assert 'configured' not in log.replace('unconfigured', ''), log
+    slow = []
+    for attempt in range(3):
+        out = tmp_path / f'bag{attempt}'
+        error, seen, checked, watched = _missed_probe_attempt(out, domain_id, monkeypatch)
+        assert checked is not None, f'the run never checked the domain: {error}'
+        assert watched >= PROBE_WINDOW, f'the check watched the domain only {watched:.2f} s'
+        if seen is not None and seen > checked:
+            slow.append(round(seen - checked, 2))
+            continue
+        print(f'\nmissed by the probe: {error}')
+        text = str(error)
+        assert f'ROS domain {domain_id}' in text and 'another graph' in text, text
+        assert 'during the run' not in text, f'seen before the check ended, yet: {text}'
+        assert '/controller (a second one)' in text and '\n' not in text
+        log = (out.parent / f'{out.name}.logs' / 'controller.log').read_text()
+        assert 'configured' not in log.replace('unconfigured', ''), log
+        return
+    pytest.skip(f'discovery slower than the check window in 3 runs (first sighting '
+                f'{slow} s after the check): the host is too slow to judge the check')
