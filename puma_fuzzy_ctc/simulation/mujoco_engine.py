@@ -27,6 +27,7 @@ to link 6; ``link_scale`` multiplies every link's mass and inertia (model mismat
 """
 
 import copy
+import hashlib
 import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -117,6 +118,7 @@ class MujocoEngine:
         self.payload, self.link_scale = float(payload), float(link_scale)
         try:
             text = self.urdf.read_text()
+            self.urdf_sha256 = hashlib.sha256(text.encode()).hexdigest()
             self._base = self.mujoco.MjModel.from_xml_string(
                 _scaled_urdf(text, self.payload, self.link_scale))
         except (OSError, ET.ParseError, ValueError) as exc:
@@ -129,8 +131,8 @@ class MujocoEngine:
     def to_dict(self):
         """Return the engine's settings, for a run's settings record."""
         return {'name': self.name, 'mujoco': self.mujoco.__version__, 'urdf': str(self.urdf),
-                'integrator': 'mjINT_RK4', 'payload': self.payload,
-                'link_scale': self.link_scale}
+                'urdf_sha256': self.urdf_sha256, 'integrator': 'mjINT_RK4',
+                'payload': self.payload, 'link_scale': self.link_scale}
 
     def model(self, p, drive=None, dt=1e-3, substeps=1):
         """
