@@ -20,7 +20,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="13.0"/>
-      <inertia ixx="0.17" ixy="0" ixz="0" iyy="0.17" iyz="0" izz="0.34"/>
+      <inertia ixx="0.17" ixy="0" ixz="0" iyy="0.17" iyz="0" izz="0.002"/>
     </inertial>
   </link>
   <joint name="joint_1" type="revolute">
@@ -39,7 +39,7 @@
     <inertial>
       <origin xyz="0.068 0.006 -0.016" rpy="0 0 0"/>
       <mass value="17.4"/>
-      <inertia ixx="0.13" ixy="0" ixz="0" iyy="0.524" iyz="0" izz="0.539"/>
+      <inertia ixx="0.352" ixy="0" ixz="0" iyy="0.524" iyz="0" izz="0.539"/>
     </inertial>
   </link>
   <joint name="joint_2" type="revolute">

@@ -14,7 +14,7 @@ at zero (the model locks the wrist). The installed file is ``urdf/puma560.urdf``
 Link parameters (masses, centres of mass in the link frame, inertias about the centre of
 mass, axes of the link frame) are those of Armstrong, Khatib and Burdick (1986), Tables
 A1 and 4-6, as P. Corke's Robotics Toolbox for MATLAB lists them in ``mdl_puma560akb.m``,
-with two changes, both explained in docs/urdf.md:
+with three changes, all explained in docs/urdf.md:
 
 - link 3's Izz is 0.086 kg m^2 as Armstrong et al. give it (``mdl_puma560akb.m`` has
   0.066, a copy of its Ixx; the fitted constant I6 = 0.333 needs about 0.085);
@@ -23,6 +23,11 @@ with two changes, both explained in docs/urdf.md:
   link 3's Ixx and Iyy and taken from link 1's Izz: joint 3's axis is parallel to joint 2's
   and normal to the waist axis, so this adds exactly 1/2 * 0.01 * q1'^2 to link 3's kinetic
   energy and removes the same from link 1's; the dynamics of the three joints are unchanged.
+- link 1's Izz (0.34 -> 0.002) and link 2's Ixx (0.13 -> 0.352), the two moments that enter
+  only the waist inertia a11, are fitted so that a11 is the closed form's (Armstrong's
+  lumped I1 and I3, which disagree with their own link table by 0.12 + 0.22 cos^2(q2)
+  kg m^2): the URDF describes the arm the controller's model and the closed-form plant
+  describe. `MEASURED_MOMENTS` keeps the link table's values (``urdf_text(measured=True)``).
 
 Armstrong et al. did not measure link 1's mass (``mdl_puma560akb.m`` lists 0). Physics
 engines refuse a moving body without mass (MuJoCo: "mass and inertia of moving bodies must
@@ -42,7 +47,7 @@ from puma_fuzzy_ctc.model.hardware import Hardware, gazebo_lines, ros2_control_l
 from puma_fuzzy_ctc.model.limits import POSITION_LIMITS, TORQUE_LIMITS, VELOCITY_LIMITS
 from puma_fuzzy_ctc.wire import DEFAULT_JOINTS
 
-__all__ = ['ROBOT_NAME', 'JOINTS', 'LINKS', 'LINK1_MASS', 'BASE_HEIGHT',
+__all__ = ['ROBOT_NAME', 'JOINTS', 'LINKS', 'LINK1_MASS', 'MEASURED_MOMENTS', 'BASE_HEIGHT',
            'DEFAULT_HARDWARE_PLUGIN', 'urdf_text', 'urdf_file', 'write_urdf']
 
 ROBOT_NAME = 'puma560'
@@ -64,10 +69,10 @@ LINK1_MASS = 13.0
 #: link frame's axes ``(Ixx, Iyy, Izz)`` (kg m^2), and simple visual geometry.
 LINKS = (
     dict(dh=(0.0, 0.0, 0.0), mass=LINK1_MASS, com=(0.0, 0.0, 0.0),
-         inertia=(0.17, 0.17, 0.34),
+         inertia=(0.17, 0.17, 0.002),
          visual=('cylinder', 0.09, 0.20, (0.0, 0.0, -0.10), (0.0, 0.0, 0.0))),
     dict(dh=(-_HALF_PI, 0.0, 0.2435), mass=17.4, com=(0.068, 0.006, -0.016),
-         inertia=(0.13, 0.524, 0.539),
+         inertia=(0.352, 0.524, 0.539),
          visual=('box', (0.5318, 0.12, 0.10), None, (0.2159, 0.0, 0.0), (0.0, 0.0, 0.0))),
     dict(dh=(0.0, 0.4318, -0.0934), mass=4.8, com=(0.0, -0.070, 0.014),
          inertia=(0.076, 0.0225, 0.086),
@@ -82,6 +87,11 @@ LINKS = (
          inertia=(0.15e-3, 0.15e-3, 0.04e-3),
          visual=('cylinder', 0.025, 0.04, (0.0, 0.0, 0.04), (0.0, 0.0, 0.0))),
 )
+
+#: Link number -> the principal moments of the link table (Armstrong et al., link 1's Izz
+#: less the 0.01 moved to link 3), where `LINKS` has the two moments fitted to a11:
+#: link 1's Izz and link 2's Ixx enter no entry of A(q) but a11 (docs/urdf.md).
+MEASURED_MOMENTS = {1: (0.17, 0.17, 0.34), 2: (0.13, 0.524, 0.539)}
 
 
 def _num(x):
@@ -151,7 +161,7 @@ def _joint(index, parent, child, row, limits):
     return lines
 
 
-def urdf_text(hardware_plugin=DEFAULT_HARDWARE_PLUGIN, hardware=None):
+def urdf_text(hardware_plugin=DEFAULT_HARDWARE_PLUGIN, hardware=None, measured=False):
     """
     Return the PUMA-560 URDF as text (the content of ``urdf/puma560.urdf``).
 
@@ -162,6 +172,9 @@ def urdf_text(hardware_plugin=DEFAULT_HARDWARE_PLUGIN, hardware=None):
         parameters; ignored when ``hardware`` is given.
     hardware : puma_fuzzy_ctc.model.hardware.Hardware, optional
         The plugin and its parameters (`puma_fuzzy_ctc.model.hardware.hardware_preset`).
+    measured : bool
+        Write the link table's `MEASURED_MOMENTS` instead of the two moments fitted to the
+        closed form's a11 (a waist up to 0.35 kg m^2 heavier; for comparisons only).
 
     Returns
     -------
@@ -188,6 +201,8 @@ def urdf_text(hardware_plugin=DEFAULT_HARDWARE_PLUGIN, hardware=None):
         limits = None
         if i <= len(JOINTS):
             limits = (POSITION_LIMITS[i - 1], VELOCITY_LIMITS[i - 1], TORQUE_LIMITS[i - 1])
+        if measured and i in MEASURED_MOMENTS:
+            row = dict(row, inertia=MEASURED_MOMENTS[i])
         lines += _link(child, row)
         lines += _joint(i, parent, child, row, limits)
         parent = child

@@ -118,39 +118,63 @@ def test_pinocchio_gravity_matches_the_closed_form(pin_model, poses):
           f'{N_POSES + 1} poses (seed {SEED})')
 
 
-def test_pinocchio_inertia_matches_the_closed_form_but_for_i1_i3(pin_model, poses):
+def _a11_gap(model, data, poses):
     """
-    A(q) with motor armature: all but a11 within 0.005 kg m^2, a11 off in I1 and I3 only.
+    Compare Pinocchio's A(q) (with armature) with the closed form's over ``poses``.
 
-    Every entry but a11 agrees within 0.005 kg m^2, and a11's gap is a constant plus a
-    cos(q2)^2 term, i.e. only I1 and I3 differ.
-
-    Armstrong's constants are printed to three significant figures (I6 = 0.333, I15 =
-    0.00125, ...), so rounding alone allows a few 1e-4 kg m^2 per entry. a11 is the
-    exception: Armstrong's fitted I1 and I3 (the constant and the C2^2 coefficient of a11)
-    are not what their link parameters give (docs/urdf.md). Fitting the a11 gap on (1, C2^2)
-    must leave no more than the same rounding residue.
+    Return (worst |dA_ij| over the entries but a11, worst |da11|, the fit of the a11 gap on
+    (1, cos^2 q2), the fit's largest residue).
     """
-    model, data = pin_model
     arm = Puma560()
-    worst_other, gap, rows, rel11 = 0.0, [], [], []
+    worst_other, gap, rows = 0.0, [], []
     for q in poses:
         a_pin = pinocchio.crba(model, data, q)
         a_pin = np.triu(a_pin) + np.triu(a_pin, 1).T
-        a_cf = arm.inertia(q)
-        diff = np.abs(a_pin - a_cf)
-        gap.append(a_pin[0, 0] - a_cf[0, 0])
-        rel11.append(abs(gap[-1]) / a_cf[0, 0])
+        diff = np.abs(a_pin - arm.inertia(q))
+        gap.append(a_pin[0, 0] - arm.inertia(q)[0, 0])
         rows.append([1.0, np.cos(q[1]) ** 2])
         diff[0, 0] = 0.0
         worst_other = max(worst_other, diff.max())
-        assert diff.max() < 0.005, (q, a_pin, a_cf)
     coef, *_ = np.linalg.lstsq(np.array(rows), np.array(gap), rcond=None)
     residue = np.abs(np.array(rows) @ coef - np.array(gap)).max()
-    assert residue < 0.005, (coef, residue)
+    return worst_other, np.abs(gap).max(), coef, residue
+
+
+def test_pinocchio_inertia_matches_the_closed_form(pin_model, poses):
+    """
+    A(q) with motor armature: every entry within 0.01 kg m^2, all but a11 within 0.005.
+
+    Armstrong's constants are printed to three significant figures (I6 = 0.333, I15 =
+    0.00125, ...), so rounding alone allows a few 1e-4 kg m^2 per entry. a11 keeps a
+    constant 0.006-0.008 kg m^2: the two moments fitted to it (docs/urdf.md) would need link
+    1's Izz at -0.005 to cancel it, and a moment must stay positive; no cos^2(q2) part is
+    left (under 0.005, the three-figure rounding).
+    """
+    worst_other, worst11, coef, residue = _a11_gap(*pin_model, poses)
+    assert worst_other < 0.005 and worst11 < 0.01, (worst_other, worst11)
+    assert abs(coef[1]) < 0.005 and residue < 0.005, (coef, residue)
     print(f'\nA(q), Pinocchio + armature vs closed form over {N_POSES} poses (seed {SEED}): '
-          f'max |dA_ij| (ij != 11) {worst_other:.5f} kg m^2; a11 gap = {coef[0]:.4f} + '
-          f'{coef[1]:.4f} C2^2 kg m^2 (residue {residue:.5f}), at most {max(rel11):.4f} of a11')
+          f'max |dA_ij| (ij != 11) {worst_other:.5f} kg m^2, max |da11| {worst11:.5f} '
+          f'(= {coef[0]:.4f} + {coef[1]:.4f} C2^2, residue {residue:.5f})')
+
+
+def test_the_link_tables_moments_give_armstrongs_a11_gap(poses):
+    """
+    With the link table's two moments, a11 is 0.12 + 0.22 cos^2(q2) kg m^2 heavier.
+
+    Independent reason: Armstrong et al.'s fitted I1 and I3 disagree with their own link
+    table (docs/urdf.md: the cos^2 part is close to the wrist's (m4 + m5 + m6) a2^2 =
+    0.233 kg m^2, which their I3 leaves out). Only a11 changes; the shipped file's two
+    fitted moments remove that gap and nothing else.
+    """
+    model = pinocchio.buildModelFromXML(urdf_text(measured=True))
+    values = load_parameter_set().values
+    model.armature = np.array([values[PARAM_NAMES.index(f'Im{k}')] for k in (1, 2, 3)])
+    worst_other, worst11, coef, residue = _a11_gap(model, model.createData(), poses)
+    assert worst_other < 0.005 and residue < 0.005, (worst_other, residue)
+    assert 0.10 < coef[0] < 0.15 and 0.20 < coef[1] < 0.25, coef
+    print(f'\nmeasured moments: a11 gap = {coef[0]:.4f} + {coef[1]:.4f} C2^2 kg m^2 '
+          f'(residue {residue:.5f}), at most {worst11:.4f}')
 
 
 def test_ros2_control_block_declares_bounded_effort_commands_and_three_states(tree):

@@ -4,8 +4,8 @@ The plant node with ``engine: mujoco``: a lockstep run against the offline MuJoC
 Real processes in the test's own ROS domain (harness.py), bounded waits. The plant node
 runs the same `Plant` stepper as the offline `simulate(..., engine='mujoco')` (drive,
 MuJoCo's RK4, stops), so the lockstep run reproduces the offline one to rounding; against
-the closed-form plant it differs by what the URDF's link parameters differ
-(test/unit/simulation/test_mujoco_engine.py).
+the closed-form plant it differs by the URDF's three-figure link parameters and MuJoCo's
+own step (test/unit/simulation/test_mujoco_engine.py).
 """
 
 import numpy as np
@@ -25,8 +25,8 @@ def test_lockstep_mujoco_run_is_the_offline_mujoco_run(tmp_path, domain_id):
 
     Against the offline MuJoCo simulation: 1e-6 rad (the same compiled law and drive and
     the same MuJoCo step on the same float64 states; only rounding may differ). Against
-    the closed form: within 1e-2 rad on joints 2 and 3 (the waist carries the URDF's
-    heavier a11) and not equal (the engine really changed).
+    the closed form: within 1e-2 rad on every joint (issue 21; offline 5e-4 on the waist)
+    and not equal (the engine really changed).
     """
     scenario, _, run = lockstep_run(tmp_path, 'pd', 1.0, domain_id,
                                     plant_parameters={'engine': 'mujoco'})
@@ -34,5 +34,5 @@ def test_lockstep_mujoco_run_is_the_offline_mujoco_run(tmp_path, domain_id):
     assert_allclose(run.q, offline.q, rtol=0, atol=1e-6)
     closed = simulate(scenario, 'pd')
     gap = np.abs(run.q - closed.q).max(axis=0)
-    assert gap[1] < 1e-2 and gap[2] < 1e-2, gap
+    assert gap.max() < 1e-2, gap
     assert gap.max() > 1e-5, gap

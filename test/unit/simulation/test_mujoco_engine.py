@@ -3,9 +3,11 @@ The MuJoCo engine against the closed form: what agrees, what differs, and why.
 
 Oracles: the closed-form model (`Puma560`, the drive's RK4) is an independent derivation
 of the same arm (Armstrong's fitted constants, not the URDF); hand derivations for the
-payload and the link scale. MuJoCo reads the URDF, whose link parameters give a waist
-inertia a11 heavier than Armstrong's fitted I1 and I3 (docs/urdf.md, Pinocchio shows the
-same): the tests below show that this, and nothing else, is the difference.
+payload and the link scale. MuJoCo reads the URDF. Its two moments that enter only the
+waist inertia a11 are fitted to the closed form's (docs/urdf.md); the link table's own
+moments (``urdf_text(measured=True)``) give an a11 up to 0.35 kg m^2 heavier, as Pinocchio
+shows too: the tests below show that this, and nothing else, is what the link parameters
+change.
 """
 
 import sys
@@ -18,6 +20,7 @@ from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.model.dynamics import Puma560
 from puma_fuzzy_ctc.model.limits import POSITION_LIMITS
 from puma_fuzzy_ctc.model.params import PARAM_NAMES, as_param_array
+from puma_fuzzy_ctc.model.urdf import urdf_text
 from puma_fuzzy_ctc.simulation import Drive, Plant, simulate
 
 pytest.importorskip('mujoco')
@@ -33,22 +36,30 @@ def engine():
 
 
 @pytest.fixture(scope='module')
+def measured_engine(tmp_path_factory):
+    """Return MuJoCo on the URDF with the link table's measured moments (heavier a11)."""
+    path = tmp_path_factory.mktemp('urdf') / 'puma560_measured.urdf'
+    path.write_text(urdf_text(measured=True))
+    return MujocoEngine(urdf=path)
+
+
+@pytest.fixture(scope='module')
 def poses():
     lo, hi = np.array(POSITION_LIMITS).T
     return np.random.default_rng(SEED).uniform(lo, hi, size=(50, 3))
 
 
 @pytest.fixture(scope='module')
-def urdf_plant(engine):
+def urdf_plant(measured_engine):
     """
-    Armstrong's constants with I1 and I3 replaced by what MuJoCo's a11 says.
+    Armstrong's constants with I1 and I3 replaced by what the measured moments' a11 says.
 
     a11 = I1 + I3 cos^2(q2) + (terms in q3 that agree, see test_mass_matrix...): the gap
     MuJoCo - A on (1, cos^2 q2) at two poses gives the two constants' gaps exactly.
     """
     p = as_param_array(None)
     arm = Puma560()
-    gaps = [engine.mass_matrix(q, p)[0, 0] - arm.inertia(q)[0, 0]
+    gaps = [measured_engine.mass_matrix(q, p)[0, 0] - arm.inertia(q)[0, 0]
             for q in (np.array([0.0, 0.0, 0.3]), np.array([0.0, np.pi / 2, 0.3]))]
     out = p.copy()
     out[PARAM_NAMES.index('I1')] += gaps[1]            # cos^2(pi/2) = 0
@@ -68,62 +79,77 @@ def test_gravity_agrees_with_the_closed_form_within_0_05_n_m(engine, poses):
     assert worst < 0.05
 
 
-def test_mass_matrix_differs_from_a_only_in_a11_and_armature_is_the_motor_inertia(
-        engine, poses):
-    """
-    The MuJoCo mass matrix is A(q) but for a11, with the motor inertias as armature.
+def _a11_fit(engine, poses, p):
+    """Fit MuJoCo's a11 - A's on (1, cos^2 q2); return (coef, residue, worst other entry)."""
+    arm = Puma560()
+    rows, gap, other = [], [], 0.0
+    for q in poses:
+        diff = engine.mass_matrix(q, p) - arm.inertia(q)
+        gap.append(diff[0, 0])
+        rows.append([1.0, np.cos(q[1]) ** 2])
+        diff[0, 0] = 0.0
+        other = max(other, np.abs(diff).max())
+    coef, *_ = np.linalg.lstsq(np.array(rows), np.array(gap), rcond=None)
+    return coef, np.abs(np.array(rows) @ coef - np.array(gap)).max(), other
 
-    Every entry but a11 within 0.005 kg m^2 (Armstrong's three significant figures); a11's
-    gap is a constant plus a cos^2(q2) term (I1 and I3 only: fit residue under 0.005);
-    without armature the diagonal drops by exactly Im1..Im3.
+
+def test_mass_matrix_is_a_and_armature_is_the_motor_inertia(engine, measured_engine, poses):
+    """
+    The MuJoCo mass matrix is A(q) with the motor inertias as armature.
+
+    Shipped URDF: every entry but a11 within 0.005 kg m^2 (Armstrong's three significant
+    figures), a11 within 0.01 with no cos^2(q2) part (the constant 0.007 left needs a
+    negative moment, docs/urdf.md). The link table's moments: the same entries, a11 heavier
+    by a constant plus a cos^2(q2) term (I1 and I3 only). Without armature the diagonal
+    drops by exactly Im1..Im3.
     """
     p = as_param_array(None)
-    arm = Puma560()
     no_armature = p.copy()
     im = [PARAM_NAMES.index(f'Im{k}') for k in (1, 2, 3)]
     no_armature[im] = 0.0
-    rows, gap = [], []
+    arm = Puma560()
     for q in poses[:20]:
-        m, a = engine.mass_matrix(q, p), arm.inertia(q)
-        diff = np.abs(m - a)
-        gap.append(m[0, 0] - a[0, 0])
-        rows.append([1.0, np.cos(q[1]) ** 2])
-        diff[0, 0] = 0.0
-        assert diff.max() < 0.005
-        np.testing.assert_allclose(np.diag(m - engine.mass_matrix(q, no_armature)), p[im],
+        assert np.abs(engine.mass_matrix(q, p) - arm.inertia(q)).max() < 0.01
+        np.testing.assert_allclose(np.diag(engine.mass_matrix(q, p)
+                                           - engine.mass_matrix(q, no_armature)), p[im],
                                    rtol=0, atol=1e-12)
-    coef, *_ = np.linalg.lstsq(np.array(rows), np.array(gap), rcond=None)
-    assert np.abs(np.array(rows) @ coef - np.array(gap)).max() < 0.005
+    coef, residue, other = _a11_fit(engine, poses[:20], p)
+    assert other < 0.005 and residue < 0.005 and abs(coef[1]) < 0.005, (coef, other)
+    coef, residue, other = _a11_fit(measured_engine, poses[:20], p)
+    assert other < 0.005 and residue < 0.005, (coef, other)
     assert 0.05 < coef[0] < 0.2 and 0.1 < coef[1] < 0.3     # docs/urdf.md: 0.12, 0.22
 
 
 @pytest.mark.parametrize('scenario', ['step', 'ramp'])
-def test_closed_loop_trajectories_agree_and_the_waist_gap_is_a11(engine, urdf_plant,
-                                                                 scenario):
+def test_closed_loop_trajectories_agree_and_the_waist_gap_is_a11(engine, measured_engine,
+                                                                 urdf_plant, scenario):
     """
-    Step and ramp trajectories agree; the waist's gap is the URDF's a11.
+    Step and ramp trajectories agree; what the link table's moments add is a11.
 
-    5 s, every mode, frictionless, no payload: joints 2 and 3 within 1e-2 rad of the
-    closed-form plant; with the closed-form plant given the URDF's a11 (I1, I3 from
-    MuJoCo's mass matrix) every joint within 1e-3 rad (measured 1e-4): the link
-    parameters explain the waist's difference (measured up to 0.023 rad on the step).
+    5 s, every mode, frictionless, no payload: every joint within 1e-2 rad of the
+    closed-form plant (issue 21; measured 6.6e-4). With the link table's measured moments
+    the pd step's waist is off by more than 1e-2 (measured 2.3e-2), and the closed-form
+    plant given that file's a11 (I1, I3 from its mass matrix) brings every joint back
+    within 1e-3 (measured 1e-4): the link parameters explain the difference.
     """
     scn = load_scenario(scenario)
     for mode in MODES:
         mj = simulate(scn, mode, engine=engine)
         cf = simulate(scn, mode)
-        gap = np.abs(mj.q - cf.q).max(axis=0)
-        assert gap[1] < 1e-2 and gap[2] < 1e-2, (mode, gap)
-        mj_u = simulate(scn, mode, engine=engine, plant=urdf_plant)
+        assert np.abs(mj.q - cf.q).max() < 1e-2, (mode, np.abs(mj.q - cf.q).max(axis=0))
+        mj_m = simulate(scn, mode, engine=measured_engine)
+        if scenario == 'step' and mode == 'pd':
+            assert np.abs(mj_m.q - cf.q).max(axis=0)[0] > 1e-2
         cf_u = simulate(scn, mode, plant=urdf_plant)
-        assert np.abs(mj_u.q - cf_u.q).max() < 1e-3, mode
+        assert np.abs(mj_m.q - cf_u.q).max() < 1e-3, mode
         assert mj.settings['engine']['name'] == 'mujoco'
         assert cf.settings['engine']['name'] == 'closed_form'
+        assert mj.settings['engine']['urdf_sha256'] != mj_m.settings['engine']['urdf_sha256']
 
 
-def test_without_armature_the_plants_part(engine, urdf_plant):
+def test_without_armature_the_plants_part():
     """The motor inertias matter: drop them from MuJoCo alone and a pd step differs > 0.05."""
-    p = urdf_plant.copy()
+    p = as_param_array(None)
     scn = load_scenario('step')
     cf = simulate(scn, 'pd', plant=p)
     p[[PARAM_NAMES.index(f'Im{k}') for k in (1, 2, 3)]] = 0.0
@@ -133,32 +159,35 @@ def test_without_armature_the_plants_part(engine, urdf_plant):
     assert np.abs(q_mj - cf.q).max() > 0.05
 
 
-def test_free_motion_under_a_constant_torque_agrees(engine, urdf_plant):
+def test_free_motion_under_a_constant_torque_agrees(engine, measured_engine, urdf_plant):
     """
     Free motion under a constant torque agrees.
 
-    1 s open loop from rest, no stops or clamp, joint 3 swinging 3 rad: joints 2 and 3
-    within 1e-2 rad; with the URDF's a11 every joint within 1e-2 and the waist's gap 10
-    times smaller (measured 0.041 -> 1e-4 rad; what is left on joints 2-3, 2e-3 rad, is
-    the 0.05 N m of gravity and the three-figure inertias integrated open loop).
+    1 s open loop from rest, no stops or clamp, joint 3 swinging 3 rad: every joint within
+    1e-2 rad (what is left, about 2e-3 rad on joints 2-3, is the 0.05 N m of gravity and the
+    three-figure inertias integrated open loop). With the link table's moments the waist is
+    off 10 times more than that, and the closed form given their a11 brings it back below
+    the shipped file's gap (measured 0.041 -> 1e-4 rad).
     """
     tau = np.array([5.0, -20.0, 5.0])
     q0 = (0.0, -1.0, 1.0)
     gaps = []
-    for p in (as_param_array(None), urdf_plant):
-        q_mj, _ = engine.free_motion(tau, 1000, q0=q0, p=p, drive=Drive.unlimited())
+    for mj, p in ((engine, as_param_array(None)), (measured_engine, as_param_array(None)),
+                  (measured_engine, urdf_plant)):
+        q_mj, _ = mj.free_motion(tau, 1000, q0=q0, p=p, drive=Drive.unlimited())
         arm = Plant(p, q0=q0, drive=Drive.unlimited())
         q_cf = np.array([arm.q.copy()] + [arm.step(tau)[0].copy() for _ in range(1000)])
         assert np.ptp(q_cf[:, 2]) > 2.0             # a large motion, not a twitch
         gaps.append(np.abs(q_mj - q_cf).max(axis=0))
-    assert gaps[0][1] < 1e-2 and gaps[0][2] < 1e-2, gaps
-    assert gaps[1].max() < 1e-2 and gaps[1][0] < gaps[0][0] / 10, gaps
+    assert gaps[0].max() < 1e-2, gaps
+    assert gaps[1][0] > 10 * gaps[0][0] and gaps[2][0] < gaps[0][0], gaps
 
 
-def test_viscous_friction_is_the_same_on_both_engines(engine, urdf_plant):
+def test_viscous_friction_is_the_same_on_both_engines(measured_engine, urdf_plant):
     """Joint damping (MuJoCo) and friction in the RK4 derivative (closed form) agree."""
     drive = Drive.unlimited(viscous=(5.8, 9.5, 4.0))
     tau = np.array([20.0, -30.0, 10.0])
+    engine = measured_engine        # with the a11 matched exactly, rounding aside
     q_mj, qd_mj = engine.free_motion(tau, 500, p=urdf_plant, drive=drive)
     arm = Plant(urdf_plant, drive=drive)
     states = [arm.step(tau) for _ in range(500)]

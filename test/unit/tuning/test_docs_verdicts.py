@@ -8,6 +8,7 @@ they name. docs/tuning.md's table of paired verdicts must match `tuning.study.pa
 on docs/tuning_study.json.
 """
 
+import hashlib
 import json
 import re
 from pathlib import Path
@@ -84,6 +85,10 @@ HELDOUT_CLAIMS = [
 ]
 
 
+def _shipped_urdf_sha256():
+    return hashlib.sha256((DOCS.parent / 'urdf' / 'puma560.urdf').read_bytes()).hexdigest()
+
+
 def _verdict(data, case, link, x, y):
     (v,) = [v for v in data['verdicts'][case][link - 1] if {v['a'], v['b']} == {x, y}]
     return v
@@ -93,6 +98,8 @@ def test_heldout_sentences_match_the_json():
     data = json.loads((DOCS / 'paper_study_open_64x30' / 'heldout' / 'heldout.json')
                       .read_text())
     assert data['settings']['test'] == 'wilcoxon' and len(data['settings']['seeds']) == 8
+    assert {e['urdf_sha256'] for e in data['settings']['engines'].values()} \
+        == {_shipped_urdf_sha256()}
     text = (DOCS / 'paper_reading.md').read_text()
     text = text[text.index('## Issue 22'):]
     for case, link, low, high, p in HELDOUT_CLAIMS:
@@ -100,11 +107,11 @@ def test_heldout_sentences_match_the_json():
         v = _verdict(data, case, link, low, high)
         assert v['verdict'] == ('<' if v['a'] == low else '>'), (case, link)
         assert f"{v['p_value']:.2g}" == f'{float(p):.2g}', (case, link)
-    # "Of 144 pairs ... 17 are not ties"; the sinusoid and the frictionless MuJoCo plant:
+    # "Of 144 pairs ... 21 are not ties"; the sinusoid and the frictionless MuJoCo plant:
     # "no difference on any link"
     every = [v for links in data['verdicts'].values() for pairs in links for v in pairs]
-    assert len(every) == 144 and sum(v['verdict'] != '~' for v in every) == 17
-    assert 'Of 144 pairs' in text and '17 are\n  not ties' in text
+    assert len(every) == 144 and sum(v['verdict'] != '~' for v in every) == 21
+    assert 'Of 144 pairs' in text and '21 are\n  not ties' in text
     for case in ('sinusoid 0.5 rad 0.5 Hz', 'step 1 rad, MuJoCo plant'):
         assert all(v['verdict'] == '~' for pairs in data['verdicts'][case] for v in pairs)
     # "No case makes Lyapunov FLCTC lowest on every link"
@@ -211,19 +218,26 @@ def test_effort_ramp_sentence_matches_the_json():
             'pd') in ' '.join((DOCS / 'paper_reading.md').read_text().split())
 
 
-def test_open_box_mismatch_table_is_the_json():
-    # docs/paper_reading.md: the mismatch study with the open-box gains, IAE summed over links
-    data = json.loads((DOCS / 'paper_study_open_64x30' / 'mismatch' / 'mismatch.json')
-                      .read_text())
+@pytest.mark.parametrize('folder, label, n_rows', [
+    ('mismatch', None, 12),
+    (Path('paper_study_open_64x30') / 'mismatch', 'tuned (open boxes)', 6)])
+def test_mismatch_tables_are_the_json(folder, label, n_rows):
+    # docs/paper_reading.md: the mismatch study, default and tuned gains and with the
+    # open-box gains, IAE summed over links; every result made with the shipped URDF
+    data = json.loads((DOCS / folder / 'mismatch.json').read_text())
+    assert {e['engine']['urdf_sha256'] for e in data['settings']['per_condition'].values()} \
+        == {_shipped_urdf_sha256()}
     conds = list(data['settings']['conditions'])
+    pattern = re.compile(r'\| (step|ramp) \| (default|tuned) \| ' if label is None
+                         else r'\| (step|ramp) \| ' + re.escape(label) + r' \| ')
     rows = [line.strip('|').split('|') for line in
-            (DOCS / 'paper_reading.md').read_text().splitlines()
-            if '| tuned (open boxes) |' in line]
-    assert len(rows) == 6
-    for scenario, _, mode, *cells in (map(str.strip, r) for r in rows):
+            (DOCS / 'paper_reading.md').read_text().splitlines() if pattern.match(line)]
+    assert len(rows) == n_rows
+    for scenario, gains, mode, *cells in (map(str.strip, r) for r in rows):
+        gains = gains if label is None else 'tuned'
         for cond, cell in zip(conds, cells, strict=True):
             (r,) = [r for r in data['rows'] if (r['scenario'], r['condition'], r['gains'],
-                                                r['mode']) == (scenario, cond, 'tuned', mode)]
+                                                r['mode']) == (scenario, cond, gains, mode)]
             assert f"{sum(r['iae']):.3g}" == cell, (scenario, mode, cond)
 
 
