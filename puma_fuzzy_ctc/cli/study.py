@@ -89,6 +89,9 @@ def add_parser(sub):
                    help="table2, lyapunov-tables: start each mode's search in its last box "
                         "of an earlier table2 result FILE (a smaller budget's) instead of "
                         'its default box')
+    p.add_argument('--resume', action='store_true',
+                   help='table2: take the modes that OUT/table2.partial.json (a run of the '
+                        'same settings that stopped) finished, and tune only the others')
     p.add_argument('--results', nargs='+', default=[], metavar='FILE',
                    help='budget: table2 result files in order of growing budget')
     p.add_argument('--out', default='results/study', metavar='DIR',
@@ -112,6 +115,30 @@ def _settings(args):
                          draw_seed=args.draw_seed, pd_box=args.pd_box, test=args.test,
                          alpha=args.alpha, open_rounds=args.open_rounds,
                          start_boxes=boxes).validate()
+
+
+def _resumed_modes(partial, settings, modes):
+    """
+    Return (the finished modes of ``partial``, what the result records of it) for --resume.
+
+    The partial file must be a table2 run of the same settings (seeds, budget, boxes, ...;
+    where it ran may differ, the numbers do not depend on it).
+    """
+    if not partial.is_file():
+        raise UserError(f'--resume: no {partial} to resume (a stopped table2 run writes it '
+                        'in its --out directory); run without --resume')
+    data = _read_result(partial)
+    theirs = {k: v for k, v in data.get('settings', {}).items()
+              if k not in ('cluster', 'boxes_from')}
+    ours = json.loads(json.dumps(settings.to_dict()))
+    differ = sorted(k for k in set(theirs) | set(ours) if theirs.get(k) != ours.get(k))
+    if differ or 'modes' not in data:
+        raise UserError(f'--resume: {partial} was made with other settings '
+                        f'({", ".join(differ) or "no modes"}); give the same options, or '
+                        'another --out')
+    done = {m: e for m, e in data['modes'].items() if m in modes}
+    return done, {'file': str(partial), 'modes': sorted(done),
+                  'cluster': data['settings'].get('cluster')}
 
 
 def _read_result(path):
@@ -147,12 +174,17 @@ def _study(args, out, progress, cluster):
         return result, reports.tables_markdown(result)
     if args.study == 'table2':
         partial = out / 'table2.partial.json'
-        result = table2_study(_settings(args), modes=tuple(args.modes), progress=progress,
-                              cluster=cluster,
+        settings = _settings(args)
+        done, resumed = _resumed_modes(partial, settings, args.modes) if args.resume \
+            else ({}, None)
+        result = table2_study(settings, modes=tuple(args.modes), progress=progress,
+                              cluster=cluster, done=done,
                               save=lambda r: partial.write_text(json.dumps(
                                   {**r, 'settings': {**r['settings'],
                                                      'cluster': cluster.to_dict()}},
                                   indent=1)))
+        if resumed:
+            result['settings']['resumed_from'] = resumed
         if args.boxes_from:
             result['settings']['boxes_from'] = args.boxes_from
         _write_best_gains(out / 'table2_gains.yaml', result)

@@ -364,9 +364,12 @@ def rankings(verdicts_by_scenario):
             for name, cases in verdicts_by_scenario.items()}
 
 
-def table2_study(settings, modes=MODES, progress=None, cluster=None, save=None):
+def table2_study(settings, modes=MODES, progress=None, cluster=None, save=None, done=None):
     """
     Measure the paper's Table 2: error per link of each mode with its tuned gains.
+
+    ``done``: tuned entries of modes finished by an earlier run of the same settings (a
+    partial file's ``modes``), taken as they are instead of tuned again.
 
     Returns
     -------
@@ -378,6 +381,9 @@ def table2_study(settings, modes=MODES, progress=None, cluster=None, save=None):
     settings.validate()
     out = {'settings': settings.to_dict(), 'modes': {}}
     for mode in modes:
+        if done and mode in done:
+            out['modes'][mode] = done[mode]
+            continue
         out['modes'][mode] = _tuned_entry(mode, settings, None, progress, mode, cluster)
         if save:
             save(out)   # a long run keeps every mode it finished

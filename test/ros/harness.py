@@ -450,9 +450,9 @@ def hold_trajectory(q, joints=JOINTS):
     return reference_to_trajectory(Reference([0.0], [list(q)]), tuple(joints))
 
 
-def lockstep_run(tmp_path, mode, duration, domain_id, **options):
+def lockstep_run(tmp_path, mode, duration, domain_id, scenario='step', **options):
     """
-    Run a lockstep step scenario through the real graph; return (scenario, outcome, run).
+    Run a lockstep scenario (the step) through the real graph; return (scenario, outcome, run).
 
     Checked here, as every lockstep test needs it: every process ended with 0, the plant
     never timed out or held, and the bag holds exactly the ``duration`` s of states.
@@ -462,7 +462,7 @@ def lockstep_run(tmp_path, mode, duration, domain_id, **options):
     from puma_fuzzy_ctc.control.reference import load_scenario
     from puma_fuzzy_ctc.graph.launcher import run_graph
     from puma_fuzzy_ctc.wire import PLANT_STATUS
-    scenario = load_scenario('step', duration=duration)
+    scenario = load_scenario(scenario, duration=duration)
     out = run_graph(tmp_path / 'bag', mode, scenario, duration, 'lockstep',
                     domain_id=domain_id, connect_timeout=60.0, **options)
     assert out.returncodes and all(c == 0 for c in out.returncodes.values())

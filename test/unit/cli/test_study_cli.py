@@ -1,4 +1,6 @@
-"""``puma-fuzzy-ctc study``: its Markdown tables and its gains file, from synthetic results."""
+"""``puma-fuzzy-ctc study``: its Markdown tables, its gains file and its options."""
+
+import json
 
 import pytest
 import yaml
@@ -100,7 +102,6 @@ def test_boxes_from_reaches_the_study_and_a_bad_file_fails_first(monkeypatch, ca
 
 
 def test_a_rejudged_result_keeps_where_it_was_tuned(tmp_path):
-    import json
     from pathlib import Path
     source = Path(__file__).resolve().parents[3] / 'docs' / 'paper_study_open' / 'table2.json'
     earlier = json.loads(source.read_text())
@@ -118,3 +119,42 @@ def test_a_rejudged_result_keeps_where_it_was_tuned(tmp_path):
                      str(tmp_path / 'out')]) == 0
     again = json.loads((tmp_path / 'out' / 'table2.json').read_text())['settings']
     assert again['cluster'] == {'where': f'not recorded in {path}'}
+
+
+def test_resume_tunes_only_the_unfinished_modes(monkeypatch, capsys, tmp_path):
+    """
+    A stopped table2 run resumed with --resume equals one run straight through.
+
+    The stopped run is a pd-only run into the same --out (its partial file holds pd); the
+    resumed run of pd and flc must tune flc alone and give the straight run's numbers and
+    verdicts to the bit. Other settings than the partial's are one line, before tuning.
+    """
+    from puma_fuzzy_ctc.tuning import studies
+    tiny = ['--seeds', '0', '1', '--population', '9', '--generations', '1', '--draws', '1']
+    assert cli_main(['study', 'table2', '--modes', 'pd', 'flc', *tiny,
+                     '--out', str(tmp_path / 'straight')]) == 0
+    assert cli_main(['study', 'table2', '--modes', 'pd', *tiny,
+                     '--out', str(tmp_path / 'stopped')]) == 0
+    tuned, entry = [], studies._tuned_entry
+
+    def counted(mode, *args, **kwargs):
+        tuned.append(mode)
+        return entry(mode, *args, **kwargs)
+    monkeypatch.setattr(studies, '_tuned_entry', counted)
+    assert cli_main(['study', 'table2', '--modes', 'pd', 'flc', *tiny, '--resume',
+                     '--out', str(tmp_path / 'stopped')]) == 0
+    assert tuned == ['flc']
+    straight, resumed = (json.loads((tmp_path / d / 'table2.json').read_text())
+                         for d in ('straight', 'stopped'))
+    assert resumed['modes'] == straight['modes']
+    assert resumed['verdicts'] == straight['verdicts']
+    assert resumed['settings']['resumed_from']['modes'] == ['pd']
+    capsys.readouterr()
+    monkeypatch.setattr('puma_fuzzy_ctc.tuning.studies.table2_study', _no_study)
+    code = cli_main(['study', 'table2', '--modes', 'pd', 'flc', *tiny[:-1], '2', '--resume',
+                     '--out', str(tmp_path / 'stopped')])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and 'other settings (draws' in err[0], err
+    code = cli_main(['study', 'table2', '--resume', *tiny, '--out', str(tmp_path / 'new')])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and 'no ' in err[0] and 'table2.partial.json' in err[0]
