@@ -148,6 +148,22 @@ def _read_result(path):
         raise UserError(f'cannot read study result {path!r}: {exc}') from None
 
 
+#: Options that only some studies read: attribute -> (flag, those studies).
+_ONLY_FOR = {'from_json': ('--from-json', ('table2', 'lyapunov-tables', 'heldout')),
+             'boxes_from': ('--boxes-from', ('table2', 'lyapunov-tables')),
+             'resume': ('--resume', ('table2',)),
+             'results': ('--results', ('budget',)),
+             'gains': ('--gains', ('robustness', 'effort', 'stability', 'mismatch'))}
+
+
+def _check_options(args):
+    """Raise a one-line UserError for an option the chosen study would ignore."""
+    for attr, (flag, studies) in _ONLY_FOR.items():
+        if getattr(args, attr) and args.study not in studies:
+            raise UserError(f'{flag} goes with {", ".join(studies)}; `study {args.study}` '
+                            'does not read it: drop it')
+
+
 def _study(args, out, progress, cluster):
     """Run the chosen study; returns (result, Markdown)."""
     from puma_fuzzy_ctc.tuning import reports
@@ -164,8 +180,6 @@ def _study(args, out, progress, cluster):
                               args.test, args.alpha)
         return result, budget_markdown(result)
     if args.from_json:
-        if args.study not in ('table2', 'lyapunov-tables'):
-            raise UserError('--from-json goes with table2, lyapunov-tables or heldout')
         result = reverdict(_read_result(args.from_json), args.test, args.alpha)
         render = reports.table2_markdown if 'modes' in result else reports.tables_markdown
         return result, render(result)
@@ -205,6 +219,7 @@ def _study(args, out, progress, cluster):
 
 
 def _run(args):
+    _check_options(args)
     out = output_directory(args.out)
 
     def progress(text):

@@ -158,3 +158,17 @@ def test_resume_tunes_only_the_unfinished_modes(monkeypatch, capsys, tmp_path):
     code = cli_main(['study', 'table2', '--resume', *tiny, '--out', str(tmp_path / 'new')])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and 'no ' in err[0] and 'table2.partial.json' in err[0]
+
+
+@pytest.mark.parametrize('study, option', [
+    ('robustness', ['--results', 'a.json']), ('heldout', ['--boxes-from', 'a.json']),
+    ('effort', ['--resume']), ('table2', ['--gains', 'g.yaml']),
+    ('mismatch', ['--from-json', 'a.json']), ('budget', ['--resume'])])
+def test_an_option_the_study_does_not_read_is_one_line(monkeypatch, capsys, tmp_path,
+                                                       study, option):
+    """Silently ignored options mislead: each is refused before anything runs."""
+    monkeypatch.setattr('puma_fuzzy_ctc.cli.study._study', _no_study)
+    code = cli_main(['study', study, *option, '--out', str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert f'{option[0]} goes with' in err[0] and f'`study {study}` does not read it' in err[0]
