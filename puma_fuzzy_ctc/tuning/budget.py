@@ -81,13 +81,17 @@ def _changes(prev, cur, prev_map, cur_map, test, alpha):
                         f'modes as {prev["name"]}; give results of one study at other budgets')
     changed = [list(k) + [prev_map[k], cur_map[k]] for k in sorted(cur_map)
                if prev_map[k] != cur_map[k]]
-    cost = {}
+    cost, skipped = {}, None
     if prev['seeds'] == cur['seeds']:
         for m in cur['modes']:
             cost[m] = paired_verdict(cur['name'], prev['name'], cur['cost'][m],
                                      prev['cost'][m], test, alpha)
+    else:   # a paired test needs the same seeds in the same order
+        skipped = (f'no paired cost test: seeds {prev["seeds"]} against {cur["seeds"]}; '
+                   'run both budgets with the same --seeds')
     return {'from': prev['name'], 'to': cur['name'], 'changed': changed,
-            'n_changed': len(changed), 'n_verdicts': len(cur_map), 'cost_verdicts': cost}
+            'n_changed': len(changed), 'n_verdicts': len(cur_map), 'cost_verdicts': cost,
+            'cost_test_skipped': skipped}
 
 
 def budget_study(results, modes, test='wilcoxon', alpha=0.05):
@@ -166,6 +170,8 @@ def budget_markdown(result):
         for m, v in c['cost_verdicts'].items():
             lines.append(f'- {m} tuned cost, larger budget {v["verdict"]} smaller '
                          f'(p = {v["p_value"]:.2g})')
+        if c.get('cost_test_skipped'):
+            lines.append(f'- {c["cost_test_skipped"]}')
     lines += ['', f'Settled at: {result["settled_at"] or "not reached"} '
               f'({result["settings"]["rule"]}).']
     return '\n'.join(lines)

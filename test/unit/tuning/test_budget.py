@@ -83,6 +83,20 @@ def test_the_cost_test_pairs_the_seeds_of_the_two_budgets():
     assert flc['a'] == 'b' and flc['b'] == 'a'       # the larger budget first
 
 
+def test_other_seeds_skip_the_cost_test_and_say_so():
+    """A paired test needs the seeds in the same order: none is made, and both outputs say."""
+    shuffled = _result(36, 20)
+    shuffled['settings']['seeds'] = SEEDS[::-1]
+    res = budget_study([('a', _result(16, 10)), ('b', shuffled)], TWO)
+    change = res['changes'][0]
+    assert change['cost_verdicts'] == {}
+    assert 'no paired cost test' in change['cost_test_skipped']
+    assert 'same --seeds' in change['cost_test_skipped']
+    assert f'- {change["cost_test_skipped"]}' in budget_markdown(res).splitlines()
+    same = budget_study([('a', _result(16, 10)), ('b', _result(36, 20))], TWO)
+    assert same['changes'][0]['cost_test_skipped'] is None
+
+
 @pytest.mark.parametrize('results, match', [
     ([('a', _result(16, 10))], 'at least two'),
     ([('a', _result(16, 10)), ('x.json', {'tables': {}})], 'x.json'),
