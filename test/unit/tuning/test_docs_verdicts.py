@@ -126,6 +126,42 @@ def test_heldout_sentences_match_the_json():
         assert v['verdict'] == ('<' if v['a'] == 'flc' else '>'), link
 
 
+def _not_ties(data):
+    """The verdicts of a held-out result that are not ties, each pair in name order."""
+    out = set()
+    for case, links in data['verdicts'].items():
+        for link, pairs in enumerate(links, start=1):
+            for v in pairs:
+                if v['verdict'] != '~':
+                    low, high = (v['a'], v['b']) if v['verdict'] == '<' else (v['b'], v['a'])
+                    out.add((case, link, low, high))
+    return out
+
+
+def test_heldout_verdicts_at_two_budgets_share_none():
+    # docs/paper_reading.md "The held-out verdicts move with the tuning budget"
+    at30, at120 = (json.loads((DOCS / f'paper_study_open_{b}' / 'heldout' / 'heldout.json')
+                              .read_text()) for b in ('64x30', '64x120'))
+    assert at120['settings']['table2_settings']['generations'] == 120
+    assert {e['urdf_sha256'] for e in at120['settings']['engines'].values()} \
+        == {_shipped_urdf_sha256()}
+    low30, low120 = _not_ties(at30), _not_ties(at120)
+    assert (len(low30), len(low120)) == (21, 18) and not low30 & low120
+    for size in ('0.1', '0.5'):
+        assert (f'step {size} rad', 1, 'lyapunov', 'pd') in low30
+        assert _verdict(at120, f'step {size} rad', 1, 'lyapunov', 'pd')['verdict'] == '~'
+    for link, p in ((1, '0.0078'), (3, '0.016')):
+        assert ('step 1 rad, plant +30 %', link, 'pd', 'flc') in low120
+        v = _verdict(at120, 'step 1 rad, plant +30 %', link, 'pd', 'flc')
+        assert f"{v['p_value']:.2g}" == p
+    stability = json.loads((DOCS / 'paper_study_open_64x120' / 'stability' / 'stability.json')
+                           .read_text())
+    assert stability['settings']['gains_file'] == \
+        'docs/paper_study_open_64x120/table2_gains.yaml'
+    assert all(run['converged'] for joints in stability['modes'].values()
+               for joint in joints.values() for run in joint['runs'])
+
+
 def test_open_box_sentences_match_the_json():
     # docs/tuning.md "Open boxes": no gain of the last round at a bound; the only verdicts
     # that are not ties are pd < lyapunov on step link 1, nominal and uncertain
