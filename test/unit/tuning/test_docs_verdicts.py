@@ -127,7 +127,7 @@ def test_heldout_sentences_match_the_json():
 
 
 def _not_ties(data):
-    """The verdicts of a held-out result that are not ties, each pair in name order."""
+    """Return the verdicts of a held-out result that are not ties, as (case, link, low, high)."""
     out = set()
     for case, links in data['verdicts'].items():
         for link, pairs in enumerate(links, start=1):
@@ -278,10 +278,10 @@ def test_mismatch_tables_are_the_json(folder, label, n_rows):
 
 
 def test_budget_sentences_match_the_json():
-    # docs/tuning.md "Twice the budget": every box open at 64 x 60 and 64 x 120; the paper's
-    # three modes tie everywhere at 64 x 30 and 64 x 60, 64 x 120 changes 6 verdicts, so
-    # nothing settled; the costs; with fgs, 5 verdicts change to 64 x 60, all fgs's, and
-    # 12 to 64 x 120, 6 of them fgs's
+    # docs/tuning.md "Up to eight times the budget": every box open at 64 x 60, 64 x 120 and
+    # 64 x 240; the paper's three modes tie everywhere at 64 x 30 and 64 x 60, 64 x 120
+    # changes 6 verdicts and 64 x 240 8, so nothing settled; the costs; with fgs, 5 verdicts
+    # change to 64 x 60, all fgs's, and 12 to 64 x 120, 6 of them fgs's
     data, found = _open_study('paper_study_open_64x60')
     assert data['settings']['generations'] == 60
     assert found == {('step', 'nominal', 1, 'pd', '>', 'fgs'),
@@ -290,13 +290,17 @@ def test_budget_sentences_match_the_json():
                      ('ramp', 'uncertain', 3, 'flc', '<', 'fgs')}
     paper = json.loads((DOCS / 'paper_study_budget' / 'budget.json').read_text())
     assert paper['settings']['modes'] == ['pd', 'flc', 'lyapunov']
-    assert [b['population'] * b['generations'] for b in paper['budgets']][-1] == 7680
+    assert [b['population'] * b['generations'] for b in paper['budgets']][-1] == 15360
     assert all(all(b['open'].values()) for b in paper['budgets'][2:])
-    assert [len(b['not_ties']) for b in paper['budgets']] == [2, 10, 0, 0, 6]
-    assert [c['n_changed'] for c in paper['changes']] == [12, 10, 0, 6]
+    assert [len(b['not_ties']) for b in paper['budgets']] == [2, 10, 0, 0, 6, 4]
+    assert [c['n_changed'] for c in paper['changes']] == [12, 10, 0, 6, 8]
     assert paper['settled_at'] is None
     # rows: scenario, case, link, a, b (in name order), verdict of a against b
     assert {tuple(r) for r in paper['budgets'][-1]['not_ties']} == {
+        ('step', 'nominal', 3, 'flc', 'pd', '<'), ('step', 'uncertain', 1, 'flc', 'pd', '>'),
+        ('step', 'uncertain', 2, 'flc', 'pd', '>'),
+        ('step', 'uncertain', 2, 'lyapunov', 'pd', '>')}
+    assert {tuple(r) for r in paper['budgets'][-2]['not_ties']} == {
         ('ramp', case, 1, fuzzy, 'pd', '>') for case in ('nominal', 'uncertain')
         for fuzzy in ('flc', 'lyapunov')} | {
         ('step', 'nominal', 1, 'lyapunov', 'pd', '>'), ('step', 'nominal', 3, 'flc', 'pd', '<')}
@@ -315,8 +319,14 @@ def test_budget_sentences_match_the_json():
         costs = [b['cost'][mode] for b in paper['budgets'][2:4]]
         assert [f'{sum(c) / len(c):.4f}' for c in costs] == [before, after], mode
         assert f'{before} -> {after} ({mode})' in tuning_md, mode
-    last = {m: v['verdict'] for m, v in paper['changes'][3]['cost_verdicts'].items()}
-    assert last == {'pd': '~', 'flc': '<', 'lyapunov': '<'}
+    at_120 = {m: v['verdict'] for m, v in paper['changes'][3]['cost_verdicts'].items()}
+    assert at_120 == {'pd': '~', 'flc': '<', 'lyapunov': '<'}
+    at_240 = paper['changes'][4]['cost_verdicts']
+    assert {m: (v['verdict'], f"{v['p_value']:.2g}") for m, v in at_240.items()} == {
+        'pd': ('<', '0.039'), 'flc': ('<', '0.0078'), 'lyapunov': ('<', '0.039')}
+    means = [f"{sum(paper['budgets'][-1]['cost'][m]) / 8:.4f}" for m in ('pd', 'flc', 'lyapunov')]
+    assert means == ['0.1223', '0.1219', '0.1221']
+    assert '0.1223, 0.1219 and 0.1221 at 64 x 240' in tuning_md
     every = json.loads((DOCS / 'paper_study_budget' / 'all_modes' / 'budget.json').read_text())
     to_60, to_120 = every['changes'][2]['changed'], every['changes'][3]['changed']
     assert len(to_60) == 5 and all('fgs' in row[3:5] for row in to_60)
@@ -327,6 +337,15 @@ def test_budget_sentences_match_the_json():
     fgs_120 = every['changes'][3]['cost_verdicts']['fgs']
     assert fgs_120['verdict'] == '<' and f"p = {fgs_120['p_value']:.2g})" in tuning_md
     assert [sum('fgs' in row[3:5] for row in b['not_ties'])
-            for b in every['budgets'][3:]] == [4, 2]
+            for b in every['budgets'][3:]] == [4, 2, 13]
     assert [f"{sum(b['cost']['fgs']) / 8:.4f}" for b in every['budgets'][2:]] == [
-        '0.1286', '0.1258', '0.1235']
+        '0.1286', '0.1258', '0.1235', '0.1229']
+    to_240 = every['changes'][4]
+    assert to_240['n_changed'] == 21 and sum('fgs' in r[3:5] for r in to_240['changed']) == 13
+    assert f"{to_240['cost_verdicts']['fgs']['p_value']:.2f}" == '0.20'
+    assert to_240['cost_verdicts']['fgs']['verdict'] == '~'
+    # "10 of the 13 say one thing, fgs above the others on the ramp (links 2 and 3)"
+    ramp = [r for r in every['budgets'][-1]['not_ties'] if 'fgs' in r[3:5] and r[0] == 'ramp']
+    assert len(ramp) == 10 and all(r[2] in (2, 3) and r[3] == 'fgs' and r[5] == '>'
+                                   for r in ramp)
+    assert every['settled_at'] is None
