@@ -22,8 +22,9 @@ def markdown(res):
     lines = [f"Machine: {m['nproc']} CPUs, {m['cpu']}, Python {m['python']}, load average "
              f"{m['load_average'][0]} at start, "
              f"{res['settings']['loadavg_1min_at_end']} at end.", '']
-    graph = sorted((k for k in res['runs'] if k.startswith('realtime')),
-                   key=lambda k: k != 'realtime_default')   # the gated run first
+    # the gated run first; an engine run (`bench loop --engine`) beside it, with its steal
+    graph = sorted((k for k in res['runs'] if k.startswith(('realtime', 'engine_'))),
+                   key=lambda k: k != 'realtime_default')
     lines += ['| figure | ' + ' | '.join(graph) + ' | unit |',
               '|---' * (len(graph) + 2) + '|']
     keys = list(res['runs']['realtime_default'])

@@ -23,3 +23,17 @@ def test_the_mujoco_run_is_judged_against_the_default_run():
     assert abs(t['plant_cpu_ratio_mujoco']['value'] - 1.3) < 1e-12      # 0.39 / 0.3
     assert t['fresh_share_mujoco']['value'] == 99.4     # the smaller of the two counts
     assert not t['fresh_share_mujoco']['met']
+
+
+def test_the_report_shows_the_engine_runs_figures_beside_the_default_run():
+    """The MuJoCo run's own steal and late steps are in the figure table, not just its verdict."""
+    from puma_fuzzy_ctc.benchmarks.loop_report import markdown
+    res = {'machine': {'nproc': 2, 'cpu': 'x', 'python': '3.11', 'load_average': [0.1]},
+           'settings': {'loadavg_1min_at_end': 0.2}, 'ratios': {}, 'targets': {},
+           'runs': {'realtime_no_priority': {'cpu_steal_share': 0.5},
+                    'engine_mujoco': {'cpu_steal_share': 3.25},
+                    'realtime_default': {'cpu_steal_share': 0.04}}}
+    lines = markdown(res).splitlines()
+    """The engine run's own figures (steal, late steps) are in the table, not only its verdict."""
+    (row,) = [line for line in lines if line.startswith('| cpu_steal_share |')]
+    assert row.split('|')[2:5] == [' 0.04 ', ' 0.5 ', ' 3.25 ']
