@@ -132,7 +132,7 @@ def _resumed_modes(partial, settings, modes):
               if k not in ('cluster', 'boxes_from')}
     ours = json.loads(json.dumps(settings.to_dict()))
     differ = sorted(k for k in set(theirs) | set(ours) if theirs.get(k) != ours.get(k))
-    if differ or 'modes' not in data:
+    if differ or not isinstance(data.get('modes'), dict):
         raise UserError(f'--resume: {partial} was made with other settings '
                         f'({", ".join(differ) or "no modes"}); give the same options, or '
                         'another --out')
@@ -162,6 +162,9 @@ def _check_options(args):
         if getattr(args, attr) and args.study not in studies:
             raise UserError(f'{flag} goes with {", ".join(studies)}; `study {args.study}` '
                             'does not read it: drop it')
+    if args.resume and args.from_json:
+        raise UserError('--resume tunes the modes a stopped run left; --from-json tunes '
+                        'nothing: give one of them')
 
 
 def _study(args, out, progress, cluster):

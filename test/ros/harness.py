@@ -452,7 +452,7 @@ def hold_trajectory(q, joints=JOINTS):
 
 def lockstep_run(tmp_path, mode, duration, domain_id, scenario='step', **options):
     """
-    Run a lockstep scenario (the step) through the real graph; return (scenario, outcome, run).
+    Run a lockstep scenario (default the step) through the graph; return (scenario, outcome, run).
 
     Checked here, as every lockstep test needs it: every process ended with 0, the plant
     never timed out or held, and the bag holds exactly the ``duration`` s of states.

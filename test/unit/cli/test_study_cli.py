@@ -158,6 +158,18 @@ def test_resume_tunes_only_the_unfinished_modes(monkeypatch, capsys, tmp_path):
     code = cli_main(['study', 'table2', '--resume', *tiny, '--out', str(tmp_path / 'new')])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and 'no ' in err[0] and 'table2.partial.json' in err[0]
+    (tmp_path / 'bad').mkdir()
+    partial = json.loads((tmp_path / 'stopped' / 'table2.partial.json').read_text())
+    (tmp_path / 'bad' / 'table2.partial.json').write_text(json.dumps(
+        {'settings': partial['settings'], 'modes': ['pd']}))     # modes not a mapping
+    code = cli_main(['study', 'table2', '--resume', '--modes', 'pd', 'flc', *tiny,
+                     '--out', str(tmp_path / 'bad')])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and '(no modes)' in err[0], err
+    code = cli_main(['study', 'table2', '--resume', '--from-json', 'a.json', '--out',
+                     str(tmp_path / 'new')])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and '--from-json tunes nothing' in err[0], err
 
 
 @pytest.mark.parametrize('study, option', [
