@@ -150,6 +150,9 @@ class MujocoEngine:
         # the solver's bookkeeping alone cost 2-3x the step (measured, docs/drive.md)
         m.opt.disableflags |= int(mj.mjtDisableBit.mjDSBL_LIMIT)
         m.opt.disableflags |= int(mj.mjtDisableBit.mjDSBL_CONSTRAINT)
+        # MuJoCo resets a state with a huge or NaN acceleration to the model's home pose and
+        # goes on; the drive must see the divergence (apply_stops), not a jump home
+        m.opt.disableflags |= int(mj.mjtDisableBit.mjDSBL_AUTORESET)
         m.dof_armature[:] = np.asarray(p, dtype=float)[list(ARMATURE_INDEX)]
         m.dof_damping[:] = drive.viscous
         m.jnt_range[:] = np.column_stack([drive.position_lower, drive.position_upper])

@@ -284,3 +284,18 @@ def test_warm_up_leaves_the_mujoco_plant_as_it_was(engine):
     cold, warm = run(False), run(True)
     np.testing.assert_array_equal(warm[0], cold[0])
     assert warm[1:] == cold[1:]
+
+
+def test_a_diverging_mujoco_step_raises_and_keeps_the_state(engine):
+    """
+    The MuJoCo engine turns off its own reaction to a huge acceleration (a reset home).
+
+    With it on, a torque of 1e12 N m put the arm back at q = 0 and the plant went on as if
+    nothing had happened; the drive must report the divergence as the closed form does.
+    """
+    plant = Plant(q0=(0.3, 0.2, 0.1), drive=Drive.unlimited(), engine=engine)
+    with pytest.raises(FloatingPointError, match=r'plant state diverged at t = 0\.000 s'):
+        plant.step((1e12, 1e12, 1e12))
+    np.testing.assert_array_equal(plant.q, [0.3, 0.2, 0.1])
+    np.testing.assert_array_equal(plant.qd, [0.0, 0.0, 0.0])
+    assert plant.steps == 0
