@@ -197,10 +197,16 @@ class Drive:
 # --- compiled kernels --------------------------------------------------------------------
 
 @_jit
+def coulomb_torque(v, d, j):
+    """Smoothed Coulomb friction torque of joint ``j`` at velocity ``v``, N m."""
+    tc = d[_CP + j] if v > 0.0 else d[_CN + j]
+    return tc * np.tanh(v / COULOMB_EPS)
+
+
+@_jit
 def friction_torque(v, d, j):
     """Friction torque of joint ``j`` at velocity ``v`` (viscous + smoothed Coulomb), N m."""
-    tc = d[_CP + j] if v > 0.0 else d[_CN + j]
-    return d[_B + j] * v + tc * np.tanh(v / COULOMB_EPS)
+    return d[_B + j] * v + coulomb_torque(v, d, j)
 
 
 @_inline

@@ -36,13 +36,13 @@ import numpy as np
 
 from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.model.params import PARAM_NAMES
-from puma_fuzzy_ctc.simulation.drive import COULOMB_EPS, N_STATE, Drive, apply_stops
+from puma_fuzzy_ctc.simulation.drive import N_STATE, Drive
 
 __all__ = ['MujocoEngine', 'import_mujoco', 'ARMATURE_INDEX']
 
 #: Indices of Im1..Im3 in a parameter vector.
 ARMATURE_INDEX = tuple(PARAM_NAMES.index(f'Im{k}') for k in (1, 2, 3))
-_B, _CP, _CN = 15, 18, 21       # the drive record's friction fields (drive.N_DRIVE layout)
+_B = 15       # the drive record's viscous friction field (drive.N_DRIVE layout)
 
 
 def import_mujoco():
@@ -191,46 +191,22 @@ class MujocoEngine:
 
     def _run_one(self, b, law, sensed, gains, q0, qd0, pb, d, delay, dt, substeps, q_out,
                  qd_out, tau_out, diverged_step):
-        from puma_fuzzy_ctc.simulation.simulate import control_tick
-        mode, table, p_nom, limits, nonlinear = law
-        noise, quantum, ref_q, ref_qd, ref_qdd = sensed
-        mj = self.mujoco
+        from puma_fuzzy_ctc.simulation.mujoco_kernel import closed_loop_run
         m = self._model_from_record(pb, d, dt, substeps)
-        data = mj.MjData(m)
-        x, x_new = np.full(N_STATE, np.nan), np.empty(N_STATE)
+        data = self.mujoco.MjData(m)
+        x = np.full(N_STATE, np.nan)
         x[0:3], x[3:6] = q0, qd0
-        scratch, applied = np.empty((4, 3)), np.empty(3)
-        queue = np.zeros((delay + 1, 3))
         ev = np.zeros(events_len(), dtype=np.int64)
-        coulomb = bool(np.any(d[_CP:] != 0.0))     # viscous is MuJoCo's damping
-        diverged_step[b] = -1
-        n_time = ref_q.shape[0]
-        for k in range(n_time):
-            q_out[b, k], qd_out[b, k] = x[0:3], x[3:6]
-            if diverged_step[b] >= 0:
-                tau_out[b, k] = 0.0
-                continue
-            control_tick(b, k, mode, x, noise, quantum, ref_q, ref_qd, ref_qdd, gains, table,
-                         p_nom, limits, nonlinear, queue, delay, pb, d, scratch, applied, ev)
-            tau_out[b, k] = applied
-            if k + 1 == n_time:
-                break
-            if self._step(m, data, x, applied, d, coulomb, substeps, x_new, ev):
-                x[:] = x_new
-            else:
-                diverged_step[b] = k + 1
+        closed_loop_run(b, law, sensed, gains, x, pb, d, delay, substeps,
+                        (m._address, data._address), data_arrays(data), q_out, qd_out,
+                        tau_out, diverged_step, ev)
         return ev
 
     def _step(self, m, data, x, applied, d, coulomb, substeps, x_new, ev):
         """Integrate one tick from ``x`` with ``applied`` held, then the drive's stops."""
-        data.qpos[:], data.qvel[:] = x[0:3], x[3:6]
-        data.qfrc_applied[:] = applied
-        if coulomb:
-            data.qfrc_applied[:] -= _coulomb(x[3:6], d)
-        for _ in range(substeps):
-            self.mujoco.mj_step(m, data)
-        qp, qv = data.qpos, data.qvel
-        return apply_stops(x, qp[0], qp[1], qp[2], qv[0], qv[1], qv[2], d, x_new, ev)
+        from puma_fuzzy_ctc.simulation.mujoco_kernel import engine_tick
+        return engine_tick(x, applied, d, coulomb, substeps, m._address, data._address,
+                           *data_arrays(data), x_new, ev)
 
     def free_motion(self, tau, n_ticks, q0=(0.0, 0.0, 0.0), qd0=(0.0, 0.0, 0.0), p=None,
                     drive=None, dt=1e-3, substeps=1):
@@ -300,7 +276,6 @@ def events_len():
     return len(EVENTS)
 
 
-def _coulomb(v, d):
-    """Smoothed Coulomb torque of each joint at velocities ``v`` (the drive's), N m."""
-    tc = np.where(v > 0.0, d[_CP:_CP + 3], d[_CN:_CN + 3])
-    return tc * np.tanh(v / COULOMB_EPS)
+def data_arrays(data):
+    """Return MuJoCo data's (qpos, qvel, qfrc_applied), the views the compiled tick fills."""
+    return data.qpos, data.qvel, data.qfrc_applied

@@ -14,7 +14,7 @@ from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.model import dynamics as dyn
 from puma_fuzzy_ctc.model.params import N_PARAMS, as_param_array
 from puma_fuzzy_ctc.simulation.drive import (DEFAULT_DT, DEFAULT_SUBSTEPS, EVENTS, N_STATE,
-                                             Drive, delayed_command, drive_tick, drive_torque)
+                                             Drive, delayed_command, drive_tick)
 from puma_fuzzy_ctc.simulation.tick import check_tick
 
 __all__ = ['Plant', 'ENGINES', 'resolve_engine']
@@ -40,11 +40,12 @@ class _Setting:
     What `Plant.set_drive` sets, in one object.
 
     The drive, its array, the command-delay queue and its count, the MuJoCo model and
-    data. The plant node's parameter callback calls `Plant.set_drive` while its tick thread
+    data (and what the compiled tick takes of them: their addresses, the data's arrays).
+    The plant node's parameter callback calls `Plant.set_drive` while its tick thread
     steps; a tick reads this object once, so it never mixes the arrays of two drives.
     """
 
-    __slots__ = ('drive', 'd', 'queue', 'queued', 'mj')
+    __slots__ = ('drive', 'd', 'queue', 'queued', 'mj', 'mj_tick', 'mj_args')
 
     def __init__(self, drive, mj):
         self.drive = drive
@@ -52,6 +53,13 @@ class _Setting:
         self.queue = np.zeros((drive.delay + 1, 3))
         self.queued = 0
         self.mj = mj
+        if mj is not None:
+            from puma_fuzzy_ctc.simulation.mujoco_engine import data_arrays
+            from puma_fuzzy_ctc.simulation.mujoco_kernel import plant_tick
+            model, data = mj
+            self.mj_tick = plant_tick
+            self.mj_args = (drive.has_friction, model._address, data._address,
+                            *data_arrays(data))
 
 
 class Plant:
@@ -204,10 +212,9 @@ class Plant:
         if self.engine is None:
             return drive_tick(x, self._tau, hold, self.params, st.d, self.dt,
                               self.substeps, x_new, applied, events)
-        drive_torque(x, self._tau, hold, self.params, st.d, applied, events)
-        model, data = st.mj
-        return self.engine._step(model, data, x, applied, st.d, st.drive.has_friction,
-                                 self.substeps, x_new, events)
+        coulomb, model, data, qpos, qvel, qfrc = st.mj_args
+        return st.mj_tick(x, self._tau, hold, self.params, st.d, applied, events, coulomb,
+                          self.substeps, model, data, qpos, qvel, qfrc, x_new)
 
     def _advance(self, hold, st):
         ok = self._tick(self._x, hold, self._xn, self.applied, self._events, st)

@@ -299,3 +299,45 @@ def test_a_diverging_mujoco_step_raises_and_keeps_the_state(engine):
     np.testing.assert_array_equal(plant.q, [0.3, 0.2, 0.1])
     np.testing.assert_array_equal(plant.qd, [0.0, 0.0, 0.0])
     assert plant.steps == 0
+
+
+def test_the_compiled_tick_is_the_bindings_tick_to_the_bit(engine):
+    """
+    The plant's compiled tick (ctypes ``mj_step`` in numba) against one written with the bindings.
+
+    The reference sets MuJoCo's state and torque through the bindings' arrays, subtracts the
+    closed-form drive's Coulomb torque, calls ``mujoco.mj_step`` and applies the drive's
+    stops: the same tick, none of the compiled path's code but the drive's. With friction,
+    commands that hit the clamp and a stop, and a hold.
+    """
+    import mujoco
+    from puma_fuzzy_ctc.simulation.drive import apply_stops, coulomb_torque, drive_torque
+    drive = Drive(viscous=(5.8, 9.5, 4.0), coulomb_pos=(24.7, 13.6, 7.1),
+                  coulomb_neg=(27.2, 7.7, 5.6))
+    d = drive.as_array()
+    plant = Plant(q0=(0.1, -0.2, 3.8), qd0=(0.5, 0.0, 2.0), drive=drive, engine=engine)
+    p = plant.params
+    model = engine.model(p, drive)
+    data = mujoco.MjData(model)
+    x = np.full(9, np.nan)
+    x[0:6] = [0.1, -0.2, 3.8, 0.5, 0.0, 2.0]
+    x_new, applied = np.empty(9), np.empty(3)
+    ev = np.zeros(len(plant.events), dtype=np.int64)
+    for k in range(400):
+        hold = 150 <= k < 180
+        tau = np.array([5.0, -300.0 + 2.0 * k, 40.0 * np.sin(0.05 * k)])
+        q, qd = plant.hold() if hold else plant.step(tau)
+        drive_torque(x, tau, hold, p, d, applied, ev)
+        data.qpos[:], data.qvel[:] = x[0:3], x[3:6]
+        data.qfrc_applied[:] = applied
+        for j in range(3):     # the Coulomb part: the viscous one is MuJoCo's damping
+            data.qfrc_applied[j] -= coulomb_torque(x[3 + j], d, j)
+        mujoco.mj_step(model, data)
+        assert apply_stops(x, *data.qpos, *data.qvel, d, x_new, ev)
+        x[:] = x_new
+        np.testing.assert_array_equal(q, x[0:3], err_msg=f'tick {k}')
+        np.testing.assert_array_equal(qd, x[3:6], err_msg=f'tick {k}')
+        np.testing.assert_array_equal(plant.applied, applied)
+    assert plant.events == dict(zip(plant.events, ev.tolist()))
+    assert plant.events['clamped'] > 0 and plant.events['stop_hits'] > 0
+    assert plant.events['holds'] == 30
