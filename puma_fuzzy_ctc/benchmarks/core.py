@@ -45,9 +45,10 @@ def _mujoco_figures(scn, repeat):
     """
     Measure MuJoCo's speed beside the closed form's, same run (issue 21 item 5), sim s / wall s.
 
-    Closed loop: `simulate(..., engine='mujoco')`, one arm, 10 s (a Python loop around
+    Closed loop: `simulate(..., engine='mujoco')`, one arm, 10 s (the compiled loop around
     MuJoCo's step). Open loop: 32 constant-torque rollouts of 10 s with MuJoCo's rollout
-    module on 1 and 2 threads. None where mujoco is not installed.
+    module on 1 and 2 threads. The plant node's tick: `_tick_figures`. None where mujoco is
+    not installed.
     """
     from puma_fuzzy_ctc.errors import UserError
     from puma_fuzzy_ctc.simulation.simulate import simulate
@@ -60,6 +61,7 @@ def _mujoco_figures(scn, repeat):
     t_mj, _ = median_time(lambda: simulate(scn, 'lyapunov', engine=engine), repeat=rounds)
     fig = {'mujoco_version': engine.mujoco.__version__,
            'mujoco_sim_10s_sim_s_per_s': 10.0 / t_mj}
+    fig.update(_tick_figures(engine, rounds))
     rng = np.random.default_rng(1)
     q0 = rng.uniform(-0.5, 0.5, (32, 3))
     tau = np.tile([5.0, -20.0, 5.0], (32, 1))
@@ -67,6 +69,55 @@ def _mujoco_figures(scn, repeat):
         t_roll, _ = median_time(lambda: engine.rollout(q0, tau, 10_000, threads=threads),
                                 repeat=rounds, warmup=0)
         fig[f'mujoco_rollout_32x10s_{threads}thread_sim_s_per_s'] = 320.0 / t_roll
+    return fig
+
+
+def _tick_figures(engine, rounds, n=500):
+    """
+    Time one plant tick as the plant node runs it: one tick per 1 ms sleep (caches cold).
+
+    The closed form's `Plant.step`, MuJoCo's (the compiled tick) and the same MuJoCo tick
+    written with the bindings (the engine's path before the tick was compiled: the drive's
+    torque, the state through MuJoCo's arrays, ``mujoco.mj_step``, the drive's stops),
+    interleaved round by round; medians of the rounds' medians, us.
+    """
+    import time
+    from puma_fuzzy_ctc.simulation import Plant
+    from puma_fuzzy_ctc.simulation.drive import apply_stops, drive_torque
+    mj = engine.mujoco
+    closed, arm = Plant(), Plant(engine=engine)
+    for plant in (closed, arm):
+        plant.warm_up()
+    tau, p, d = closed.gravity(), arm.params, arm.drive.as_array()
+    model = engine.model(p, arm.drive)
+    data = mj.MjData(model)
+    x, x_new = np.zeros(9), np.empty(9)
+    x[6:9] = np.nan
+    applied, ev = np.empty(3), np.zeros(len(closed.events), dtype=np.int64)
+
+    def bindings_tick():
+        drive_torque(x, tau, False, p, d, applied, ev)
+        data.qpos[:], data.qvel[:] = x[0:3], x[3:6]
+        data.qfrc_applied[:] = applied
+        mj.mj_step(model, data)
+        qp, qv = data.qpos, data.qvel
+        apply_stops(x, qp[0], qp[1], qp[2], qv[0], qv[1], qv[2], d, x_new, ev)
+
+    ticks = {'closed_form': lambda: closed.step(tau), 'mujoco': lambda: arm.step(tau),
+             'mujoco_bindings': bindings_tick}
+    medians = {name: [] for name in ticks}
+    for _ in range(max(2, rounds)):
+        for name, tick in ticks.items():
+            samples = []
+            for _ in range(n):
+                t0 = time.perf_counter_ns()
+                tick()
+                samples.append(time.perf_counter_ns() - t0)
+                time.sleep(0.001)
+            medians[name].append(np.median(samples) / 1e3)
+    fig = {f'plant_tick_{name}_us': float(np.median(m)) for name, m in medians.items()}
+    fig['plant_tick_mujoco_over_bindings'] = (fig['plant_tick_mujoco_us']
+                                              / fig['plant_tick_mujoco_bindings_us'])
     return fig
 
 
