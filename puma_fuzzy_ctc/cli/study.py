@@ -19,7 +19,7 @@ __all__ = ['add_parser', 'tables_markdown', 'table2_markdown', 'robustness_markd
            'effort_markdown']
 
 STUDIES = ('lyapunov-tables', 'table2', 'robustness', 'effort', 'stability', 'heldout',
-           'mismatch', 'budget')
+           'mismatch', 'budget', 'familywise')
 
 
 #: ``study --help``: what each study does (argparse does not %-format a description).
@@ -41,7 +41,10 @@ _DESCRIPTION = ('lyapunov-tables: the four rule tables that meet the Lyapunov co
                 'gains, against the MuJoCo plant with friction, a payload, links off by '
                 '30 %. budget: table2 results of growing budget (--results), the '
                 'verdicts that change from each budget to the next and whether the '
-                'tuned costs still fall.')
+                'tuned costs still fall. familywise: Holm\'s correction over all the '
+                'verdicts of each study result of --results (which verdicts remain when '
+                'the study\'s dozens of pairs are judged as one family). Every study '
+                'with verdicts writes its own family-wise section too.')
 
 
 def add_parser(sub):
@@ -93,7 +96,8 @@ def add_parser(sub):
                    help='table2: take the modes that OUT/table2.partial.json (a run of the '
                         'same settings that stopped) finished, and tune only the others')
     p.add_argument('--results', nargs='+', default=[], metavar='FILE',
-                   help='budget: table2 result files in order of growing budget')
+                   help='budget: table2 result files in order of growing budget; '
+                        'familywise: study results with verdicts')
     p.add_argument('--out', default='results/study', metavar='DIR',
                    help='directory for <study>.json and <study>.md (default results/study)')
     from puma_fuzzy_ctc.cli._cluster_args import add_cluster_arguments
@@ -152,7 +156,7 @@ def _read_result(path):
 _ONLY_FOR = {'from_json': ('--from-json', ('table2', 'lyapunov-tables', 'heldout')),
              'boxes_from': ('--boxes-from', ('table2', 'lyapunov-tables')),
              'resume': ('--resume', ('table2',)),
-             'results': ('--results', ('budget',)),
+             'results': ('--results', ('budget', 'familywise')),
              'gains': ('--gains', ('robustness', 'effort', 'stability', 'mismatch'))}
 
 
@@ -177,6 +181,12 @@ def _study(args, out, progress, cluster):
             raise UserError('heldout needs --from-json TABLE2_JSON (a `study table2` result)')
         result = heldout_study(_read_result(args.from_json), args.test, args.alpha)
         return result, reports.heldout_markdown(result)
+    if args.study == 'familywise':
+        from puma_fuzzy_ctc.tuning.reports import family_wise_study
+        if not args.results:
+            raise UserError('familywise needs --results FILE ... (study results with verdicts)')
+        result = family_wise_study([(f, _read_result(f)) for f in args.results])
+        return result, reports.family_wise_markdown(result)
     if args.study == 'budget':
         from puma_fuzzy_ctc.tuning.budget import budget_markdown, budget_study
         result = budget_study([(f, _read_result(f)) for f in args.results], args.modes,
@@ -241,6 +251,11 @@ def _run(args):
         from puma_fuzzy_ctc.tuning.reports import verdicts_markdown
         text += '\n\nPaired verdicts (' + result['settings']['verdict_rule'] + '):\n\n' \
             + verdicts_markdown(result['verdicts'])
+    if result.get('verdicts'):
+        from puma_fuzzy_ctc.evaluation.paired import family_wise
+        from puma_fuzzy_ctc.tuning.reports import family_wise_text
+        result['family_wise'] = family_wise(result['verdicts'])
+        text += '\n\n' + family_wise_text(result['family_wise'])
     stem = args.study.replace('-', '_')
     print(text)
     (out / f'{stem}.md').write_text(text + '\n')

@@ -14,8 +14,16 @@ smallest p is ``2 / 2^n``, 0.0625 at n = 5), so `paired_verdict` refuses fewer t
 
 Every verdict is one dict with exactly the keys of `VERDICT_KEYS`; `ranking_text` writes
 the verdicts of a set of methods as the sentence the docs quote.
+
+A study judges dozens of pairs at ``alpha`` each, so some "<" verdicts are expected by
+chance alone; `family_wise` applies Holm's step-down correction over all the verdicts of one
+study (the family) and says which of them remain. The exact two-sided Wilcoxon test over
+``n`` seeds cannot give a p below ``2 / 2^n`` (0.0078 at 8 seeds), so with more than
+``alpha / (2 / 2^n)`` pairs in the family (6 at 8 seeds and alpha 0.05) no verdict can
+remain: a study that wants family-wise verdicts needs more seeds.
 """
 
+import math
 from itertools import combinations
 
 import numpy as np
@@ -23,7 +31,7 @@ import numpy as np
 from puma_fuzzy_ctc.errors import UserError
 
 __all__ = ['VERDICT_KEYS', 'TESTS', 'MIN_PAIRS', 'paired_verdict', 'pairwise_verdicts',
-           'ranking_text']
+           'ranking_text', 'family_wise', 'smallest_wilcoxon_p', 'fewest_wilcoxon_seeds']
 
 VERDICT_KEYS = ('a', 'b', 'values_a', 'values_b', 'test', 'alpha', 'p_value', 'verdict')
 TESTS = ('wilcoxon', 'paired_t')
@@ -118,3 +126,75 @@ def ranking_text(verdicts):
             a, b, rel = b, a, '<'
         parts.append(f"{a} {rel} {b} (p = {v['p_value']:.2g})")
     return '; '.join(parts)
+
+
+def smallest_wilcoxon_p(n):
+    """Return the smallest p the exact two-sided Wilcoxon test gives over ``n`` pairs."""
+    return 2.0 / 2.0 ** int(n)
+
+
+def _flatten(tree, where=()):
+    """Yield ``(where, verdict)`` for every verdict in nested dicts and lists of verdicts."""
+    if isinstance(tree, dict) and set(VERDICT_KEYS) <= set(tree):
+        yield ' / '.join(where), tree
+    elif isinstance(tree, dict):
+        for key, sub in tree.items():
+            yield from _flatten(sub, where + (str(key),))
+    elif isinstance(tree, (list, tuple)):
+        for k, sub in enumerate(tree):
+            # a list of lists of verdicts is the studies' per-link layout
+            label = (f'link {k + 1}',) if isinstance(sub, (list, tuple)) else ()
+            yield from _flatten(sub, where + label)
+
+
+def family_wise(verdicts, alpha=None):
+    """
+    Holm's step-down correction over every verdict of one study.
+
+    Parameters
+    ----------
+    verdicts : dict or list
+        The study's verdicts, nested as it writes them (``{case: [links: [verdicts]]}``
+        and the like).
+    alpha : float, optional
+        Family-wise level (default: the verdicts' own ``alpha``).
+
+    Returns
+    -------
+    dict
+        ``method`` (``holm``), ``alpha``, ``family_size`` (pairs judged), ``not_ties``
+        (verdicts other than "~" at their own level, uncorrected), ``remaining`` (the
+        verdicts whose difference Holm's correction keeps, each with ``where``, ``a``,
+        ``b``, ``verdict``, ``p_value``), ``smallest_p`` and, for Wilcoxon verdicts,
+        ``smallest_possible_p`` (`smallest_wilcoxon_p` of their seed count) and
+        ``fewest_seeds`` (`fewest_wilcoxon_seeds` of the family).
+
+    """
+    flat = list(_flatten(verdicts))
+    if not flat:
+        return {'method': 'holm', 'alpha': alpha, 'family_size': 0, 'not_ties': 0,
+                'remaining': [], 'smallest_p': None}
+    level = float(flat[0][1]['alpha'] if alpha is None else alpha)
+    m = len(flat)
+    order = sorted(range(m), key=lambda i: flat[i][1]['p_value'])
+    remaining = []
+    for rank, i in enumerate(order):
+        where, v = flat[i]
+        if v['p_value'] > level / (m - rank) or v['verdict'] == '~':
+            break
+        remaining.append({'where': where, 'a': v['a'], 'b': v['b'], 'verdict': v['verdict'],
+                          'p_value': v['p_value']})
+    out = {'method': 'holm', 'alpha': level, 'family_size': m,
+           'not_ties': sum(v['verdict'] != '~' for _, v in flat), 'remaining': remaining,
+           'smallest_p': float(flat[order[0]][1]['p_value'])}
+    tests = {v['test'] for _, v in flat}
+    if tests == {'wilcoxon'}:
+        out['smallest_possible_p'] = smallest_wilcoxon_p(min(len(v['values_a'])
+                                                             for _, v in flat))
+        out['fewest_seeds'] = fewest_wilcoxon_seeds(m, level)
+    return out
+
+
+def fewest_wilcoxon_seeds(family_size, alpha):
+    """Return the fewest seeds with which one of ``family_size`` Wilcoxon pairs can pass Holm."""
+    return max(MIN_PAIRS, math.ceil(math.log2(2.0 * family_size / alpha)))

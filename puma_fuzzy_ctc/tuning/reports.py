@@ -13,7 +13,8 @@ from puma_fuzzy_ctc.tuning.gains_file import gains_file_modes
 
 __all__ = ['gains_by_mode', 'best_gains_yaml', 'robustness_study', 'effort_study',
            'stability_study', 'tables_markdown', 'table2_markdown', 'robustness_markdown',
-           'effort_markdown', 'stability_markdown', 'verdicts_markdown', 'heldout_markdown']
+           'effort_markdown', 'stability_markdown', 'verdicts_markdown', 'heldout_markdown',
+           'family_wise_study', 'family_wise_text', 'family_wise_markdown']
 
 
 def gains_by_mode(path, modes=MODES):
@@ -177,4 +178,47 @@ def heldout_markdown(result):
             mean = [sum(s[case][j] for s in seeds.values()) / len(seeds) for j in range(3)]
             rows.append([case, mode] + [f'{m:.4g}' for m in mean])
         rows.append([case, 'verdicts'] + result['ranking'][case])
+    return markdown_table(head, rows)
+
+
+def family_wise_text(fw):
+    """Write a study's family-wise summary (`evaluation.paired.family_wise`) as a paragraph."""
+    kept = '; '.join(f"{r['where']}: {r['a']} {r['verdict']} {r['b']} (p = {r['p_value']:.2g})"
+                     for r in fw['remaining']) or 'none'
+    text = (f"Family-wise (Holm over all {fw['family_size']} pairs, alpha {fw['alpha']:g}): "
+            f"{len(fw['remaining'])} of the {fw['not_ties']} uncorrected non-ties remain "
+            f"({kept}); smallest p {fw['smallest_p']:.2g}")
+    if 'smallest_possible_p' in fw:
+        text += (f", the smallest the exact Wilcoxon test can give over these seeds "
+                 f"{fw['smallest_possible_p']:.2g}; {fw['fewest_seeds']} seeds could leave "
+                 'one')
+    return text + '.'
+
+
+def family_wise_study(results):
+    """`family_wise` of each ``(name, study result)`` with verdicts."""
+    from puma_fuzzy_ctc.errors import UserError
+    from puma_fuzzy_ctc.evaluation.paired import family_wise
+    out = {'settings': {'results': [name for name, _ in results], 'method': 'holm',
+                        'alpha': 'each result\'s own'}, 'results': {}}
+    for name, result in results:
+        if not isinstance(result, dict) or not result.get('verdicts'):
+            raise UserError(f'{name} has no verdicts (a table2, lyapunov-tables or heldout '
+                            'result has); give study results with verdicts')
+        out['results'][name] = family_wise(result['verdicts'])
+    return out
+
+
+def family_wise_markdown(result):
+    """One row per result: pairs, uncorrected non-ties, what remains after Holm."""
+    head = ['result', 'pairs', 'non-ties (uncorrected)', 'remain after Holm', 'smallest p',
+            'smallest possible p', 'seeds that could leave one']
+    rows = []
+    for name, fw in result['results'].items():
+        kept = '; '.join(f"{r['where']}: {r['a']} {r['verdict']} {r['b']}"
+                         for r in fw['remaining']) or 'none'
+        rows.append([name, str(fw['family_size']), str(fw['not_ties']),
+                     f"{len(fw['remaining'])} ({kept})", f"{fw['smallest_p']:.2g}",
+                     f"{fw['smallest_possible_p']:.2g}" if 'smallest_possible_p' in fw
+                     else '- (paired t)', str(fw.get('fewest_seeds', '-'))])
     return markdown_table(head, rows)

@@ -121,6 +121,35 @@ def test_a_rejudged_result_keeps_where_it_was_tuned(tmp_path):
     assert again['cluster'] == {'where': f'not recorded in {path}'}
 
 
+def test_familywise_reads_study_results_and_a_study_writes_its_own(tmp_path, capsys):
+    from pathlib import Path
+    docs = Path(__file__).resolve().parents[3] / 'docs'
+    held = docs / 'paper_study' / 'heldout' / 'heldout.json'     # paired t, five seeds
+    table2 = docs / 'paper_study_open_64x240' / 'table2.json'      # Wilcoxon, eight seeds
+    assert cli_main(['study', 'familywise', '--results', str(held), str(table2), '--out',
+                     str(tmp_path)]) == 0
+    out = json.loads((tmp_path / 'familywise.json').read_text())
+    fw = out['results'][str(table2)]
+    verdicts = json.loads(table2.read_text())['verdicts']
+    n_pairs = sum(len(pairs) for cases in verdicts.values() for links in cases.values()
+                  for pairs in links)
+    assert fw['family_size'] == n_pairs and fw['remaining'] == []
+    assert fw['smallest_possible_p'] == 2 / 2 ** 8 > 0.05 / n_pairs
+    assert 'none' in (tmp_path / 'familywise.md').read_text()
+    # a study with verdicts writes its own section (here a re-judged table2)
+    assert cli_main(['study', 'table2', '--from-json', str(table2), '--out',
+                     str(tmp_path / 'again')]) == 0
+    again = json.loads((tmp_path / 'again' / 'table2.json').read_text())
+    assert again['family_wise'] == {**fw, 'remaining': []}
+    assert 'Family-wise (Holm over all' in (tmp_path / 'again' / 'table2.md').read_text()
+    capsys.readouterr()
+    for bad in ([], ['--results', str(docs / 'mismatch' / 'mismatch.json')]):
+        code = cli_main(['study', 'familywise', *bad, '--out', str(tmp_path)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and ('--results' in err[0] or 'no verdicts'
+                                                in err[0]), err
+
+
 def test_resume_tunes_only_the_unfinished_modes(monkeypatch, capsys, tmp_path):
     """
     A stopped table2 run resumed with --resume equals one run straight through.

@@ -349,3 +349,29 @@ def test_budget_sentences_match_the_json():
     assert len(ramp) == 10 and all(r[2] in (2, 3) and r[3] == 'fgs' and r[5] == '>'
                                    for r in ramp)
     assert every['settled_at'] is None
+
+
+def test_family_wise_sentences_match_the_json():
+    """docs/paper_reading.md "Judged as one family per study", from docs/familywise/."""
+    from puma_fuzzy_ctc.evaluation.paired import family_wise
+    out = json.loads((DOCS / 'familywise' / 'familywise.json').read_text())['results']
+    for name, fw in out.items():     # the summary is the one the study files give now
+        assert fw == family_wise(json.loads((DOCS.parent / name).read_text())['verdicts'])
+    open_box = {n: fw for n, fw in out.items() if 'paper_study_open' in n}
+    assert len(open_box) == 8 and all(fw['remaining'] == [] for fw in open_box.values())
+    assert {fw['family_size'] for n, fw in open_box.items() if 'heldout' in n} == {144}
+    assert {fw['family_size'] for n, fw in open_box.items() if 'heldout' not in n} == {72}
+    assert {fw['fewest_seeds'] for fw in open_box.values()} == {12, 13}
+    assert out['docs/paper_study_open/table2.json']['smallest_possible_p'] == 2 / 2 ** 6
+    boxed = {n.split('/')[-1]: fw['remaining'] for n, fw in out.items()
+             if 'paper_study/' in n}
+    assert boxed['table2_paired_t.json'] == []
+    (held,) = boxed['heldout.json']
+    assert (held['where'], held['a'], held['verdict'], held['b']) == (
+        'sinusoid 0.5 rad 0.5 Hz / link 3', 'pd', '>', 'flc')
+    (table,) = boxed['lyapunov_tables_paired_t.json']
+    assert (table['where'], table['a'], table['verdict'], table['b']) == (
+        'step / uncertain / link 2', 'closest_standard', '<', 'paper_example')
+    text = ' '.join((DOCS / 'paper_reading.md').read_text().split())
+    assert (f"sinusoid, p = {held['p_value']:.1g})" in text
+            and f"link 2, p = {table['p_value']:.2g})" in text)
