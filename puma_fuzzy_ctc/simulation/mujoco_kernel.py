@@ -27,7 +27,7 @@ import numba
 import numpy as np
 
 from puma_fuzzy_ctc.simulation.drive import N_STATE, apply_stops, coulomb_torque, drive_torque
-from puma_fuzzy_ctc.simulation.simulate import record_and_control
+from puma_fuzzy_ctc.simulation.simulate import control_tick
 
 __all__ = ['engine_tick', 'plant_tick', 'closed_loop_run', 'mj_step_function']
 
@@ -90,6 +90,11 @@ def closed_loop_run(b, law, sensed, gains, x, pb, d, delay, substeps, mj, arrays
     ref_qd, ref_qdd); ``mj``: the (model, data) addresses; ``arrays``: (qpos, qvel,
     qfrc_applied) of the data.
     """
+    mode, table, p_nom, limits, nonlinear = law
+    noise, quantum, ref_q, ref_qd, ref_qdd = sensed
+    # the loop is `simulate._simulate_one`'s with MuJoCo's step: the closed form's loop
+    # calling a shared, inlined per-tick function ran 2-20 % slower (measured against the
+    # loop as it is, in one process), so the two loops are written out each
     qpos, qvel, qfrc = arrays
     x_new = np.empty(N_STATE)
     scratch = np.empty((4, 3))
@@ -99,10 +104,21 @@ def closed_loop_run(b, law, sensed, gains, x, pb, d, delay, substeps, mj, arrays
     for j in range(3):
         coulomb = coulomb or d[_CP + j] != 0.0 or d[_CN + j] != 0.0
     diverged_step[b] = -1
-    for k in range(sensed[2].shape[0]):
-        if not record_and_control(b, k, x, law, sensed, gains, queue, delay, pb, d, scratch,
-                                  applied, q_out, qd_out, tau_out, diverged_step, ev):
+    n_time = ref_q.shape[0]
+    for k in range(n_time):
+        for j in range(3):
+            q_out[b, k, j] = x[j]
+            qd_out[b, k, j] = x[3 + j]
+        if diverged_step[b] >= 0:
+            for j in range(3):
+                tau_out[b, k, j] = 0.0
             continue
+        control_tick(b, k, mode, x, noise, quantum, ref_q, ref_qd, ref_qdd, gains, table,
+                     p_nom, limits, nonlinear, queue, delay, pb, d, scratch, applied, ev)
+        for j in range(3):
+            tau_out[b, k, j] = applied[j]
+        if k + 1 == n_time:
+            break
         if engine_tick(x, applied, d, coulomb, substeps, mj[0], mj[1], qpos, qvel, qfrc,
                        x_new, ev):
             for j in range(N_STATE):

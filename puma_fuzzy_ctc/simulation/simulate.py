@@ -61,33 +61,6 @@ def control_tick(b, k, mode, x, noise, quantum, ref_q, ref_qd, ref_qdd, gains, t
     drive_torque(x, cmd, not due, pb, drive, applied, ev)
 
 
-@numba.njit(cache=True, nogil=True, inline='always')
-def record_and_control(b, k, x, law, sensed, gains, queue, delay, pb, drive, scratch, applied,
-                       q_out, qd_out, tau_out, diverged_step, ev):
-    """
-    Tick ``k`` of run ``b`` up to its integration, the same for every engine's loop.
-
-    Records the state, then (unless the run diverged) runs `control_tick`; the torque to
-    apply is in ``applied`` and ``tau_out``. ``law``: (mode, table, p_nom, limits,
-    nonlinear); ``sensed``: (noise, quantum, ref_q, ref_qd, ref_qdd). Returns whether the
-    state is to be integrated: not after a divergence, nor at the last tick.
-    """
-    mode, table, p_nom, limits, nonlinear = law
-    noise, quantum, ref_q, ref_qd, ref_qdd = sensed
-    for j in range(3):
-        q_out[b, k, j] = x[j]
-        qd_out[b, k, j] = x[3 + j]
-    if diverged_step[b] >= 0:
-        for j in range(3):
-            tau_out[b, k, j] = 0.0
-        return False
-    control_tick(b, k, mode, x, noise, quantum, ref_q, ref_qd, ref_qdd, gains, table, p_nom,
-                 limits, nonlinear, queue, delay, pb, drive, scratch, applied, ev)
-    for j in range(3):
-        tau_out[b, k, j] = applied[j]
-    return k + 1 < ref_q.shape[0]
-
-
 @_jit
 def _simulate_one(b, mode, q0, qd0, ref_q, ref_qd, ref_qdd, kp, kd, ku, table, p_nom, p_plant,
                   limits, nonlinear, drive, delay, noise, quantum, dt, substeps, q_out,
@@ -106,13 +79,21 @@ def _simulate_one(b, mode, q0, qd0, ref_q, ref_qd, ref_qdd, kp, kd, ku, table, p
     pb = p_plant[b]
     ev = np.zeros(events.shape[1], dtype=np.int64)   # local: no sharing between threads
     diverged_step[b] = -1
-    law = (mode, table, p_nom, limits, nonlinear)
-    sensed = (noise, quantum, ref_q, ref_qd, ref_qdd)
-    for k in range(ref_q.shape[0]):
-        if not record_and_control(b, k, x, law, sensed, gains, queue, delay, pb, drive,
-                                  scratch, applied, q_out, qd_out, tau_out, diverged_step,
-                                  ev):
+    n_time = ref_q.shape[0]
+    for k in range(n_time):
+        for j in range(3):
+            q_out[b, k, j] = x[j]
+            qd_out[b, k, j] = x[3 + j]
+        if diverged_step[b] >= 0:
+            for j in range(3):
+                tau_out[b, k, j] = 0.0
             continue
+        control_tick(b, k, mode, x, noise, quantum, ref_q, ref_qd, ref_qdd, gains, table,
+                     p_nom, limits, nonlinear, queue, delay, pb, drive, scratch, applied, ev)
+        for j in range(3):
+            tau_out[b, k, j] = applied[j]
+        if k + 1 == n_time:
+            break
         if drive_integrate(x, applied, pb, drive, dt, substeps, x_new, ev):
             for j in range(N_STATE):
                 x[j] = x_new[j]
