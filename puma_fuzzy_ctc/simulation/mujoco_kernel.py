@@ -26,6 +26,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from puma_fuzzy_ctc.errors import UserError
 from puma_fuzzy_ctc.simulation.drive import N_STATE, apply_stops, coulomb_torque, drive_torque
 from puma_fuzzy_ctc.simulation.simulate import control_tick
 
@@ -39,7 +40,9 @@ def mj_step_function():
     import mujoco
     libs = sorted(Path(mujoco.__file__).parent.glob('libmujoco.so*'))
     if not libs:
-        raise ImportError(f'no libmujoco.so beside {mujoco.__file__}')
+        raise UserError(f'the MuJoCo engine calls libmujoco.so, which is not beside '
+                        f'{mujoco.__file__}: reinstall the PyPI wheel (pip install '
+                        '--force-reinstall mujoco) or use the closed_form engine')
     fn = ctypes.CDLL(str(libs[0])).mj_step     # the loaded library: dlopen returns it
     fn.argtypes = (ctypes.c_uint64, ctypes.c_uint64)   # (const mjModel*, mjData*)
     fn.restype = None

@@ -183,6 +183,8 @@ def heldout_markdown(result):
 
 def family_wise_text(fw):
     """Write a study's family-wise summary (`evaluation.paired.family_wise`) as a paragraph."""
+    if not fw['family_size']:
+        return 'Family-wise: no paired verdicts to correct.'
     kept = '; '.join(f"{r['where']}: {r['a']} {r['verdict']} {r['b']} (p = {r['p_value']:.2g})"
                      for r in fw['remaining']) or 'none'
     text = (f"Family-wise (Holm over all {fw['family_size']} pairs, alpha {fw['alpha']:g}): "
@@ -205,7 +207,11 @@ def family_wise_study(results):
         if not isinstance(result, dict) or not result.get('verdicts'):
             raise UserError(f'{name} has no verdicts (a table2, lyapunov-tables or heldout '
                             'result has); give study results with verdicts')
-        out['results'][name] = family_wise(result['verdicts'])
+        fw = family_wise(result['verdicts'])
+        if not fw['family_size']:
+            raise UserError(f'{name}: its verdicts hold no paired verdict (a, b, p_value, '
+                            '...); give study results with verdicts')
+        out['results'][name] = fw
     return out
 
 

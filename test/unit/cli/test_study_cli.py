@@ -143,10 +143,14 @@ def test_familywise_reads_study_results_and_a_study_writes_its_own(tmp_path, cap
     assert again['family_wise'] == {**fw, 'remaining': []}
     assert 'Family-wise (Holm over all' in (tmp_path / 'again' / 'table2.md').read_text()
     capsys.readouterr()
-    for bad in ([], ['--results', str(docs / 'mismatch' / 'mismatch.json')]):
+    empty = tmp_path / 'empty.json'
+    empty.write_text(json.dumps({'verdicts': {'step': [[], [], []]}}))
+    for bad in ([], ['--results', str(docs / 'mismatch' / 'mismatch.json')],
+                ['--results', str(empty)]):
         code = cli_main(['study', 'familywise', *bad, '--out', str(tmp_path)])
         err = capsys.readouterr().err.strip().splitlines()
         assert code == 2 and len(err) == 1 and ('--results' in err[0] or 'no verdicts'
+                                                in err[0] or 'no paired verdict'
                                                 in err[0]), err
 
 

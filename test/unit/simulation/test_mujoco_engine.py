@@ -341,3 +341,12 @@ def test_the_compiled_tick_is_the_bindings_tick_to_the_bit(engine):
     assert plant.events == dict(zip(plant.events, ev.tolist()))
     assert plant.events['clamped'] > 0 and plant.events['stop_hits'] > 0
     assert plant.events['holds'] == 30
+
+
+def test_a_mujoco_package_without_its_library_is_one_line_of_error(monkeypatch, tmp_path):
+    import mujoco
+    from puma_fuzzy_ctc.simulation.mujoco_kernel import mj_step_function
+    assert mj_step_function().restype is None        # the shipped wheel has it
+    monkeypatch.setattr(mujoco, '__file__', str(tmp_path / '__init__.py'))
+    with pytest.raises(UserError, match=r'libmujoco\.so.*pip install --force-reinstall mujoco'):
+        mj_step_function()
