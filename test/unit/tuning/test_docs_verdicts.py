@@ -278,10 +278,11 @@ def test_mismatch_tables_are_the_json(folder, label, n_rows):
 
 
 def test_budget_sentences_match_the_json():
-    # docs/tuning.md "Up to eight times the budget": every box open at 64 x 60, 64 x 120 and
-    # 64 x 240; the paper's three modes tie everywhere at 64 x 30 and 64 x 60, 64 x 120
-    # changes 6 verdicts and 64 x 240 8, so nothing settled; the costs; with fgs, 5 verdicts
-    # change to 64 x 60, all fgs's, and 12 to 64 x 120, 6 of them fgs's
+    # docs/tuning.md "Up to sixteen times the budget": every box open from 64 x 60 to
+    # 64 x 480; the paper's three modes tie everywhere at 64 x 30 and 64 x 60, 64 x 120
+    # changes 6 verdicts, 64 x 240 8 and 64 x 480 4, so nothing settled; the costs, which
+    # stop falling from 64 x 240 to 64 x 480; with fgs, 5 verdicts change to 64 x 60, all
+    # fgs's, and 12 to 64 x 120, 6 of them fgs's
     data, found = _open_study('paper_study_open_64x60')
     assert data['settings']['generations'] == 60
     assert found == {('step', 'nominal', 1, 'pd', '>', 'fgs'),
@@ -290,17 +291,23 @@ def test_budget_sentences_match_the_json():
                      ('ramp', 'uncertain', 3, 'flc', '<', 'fgs')}
     paper = json.loads((DOCS / 'paper_study_budget' / 'budget.json').read_text())
     assert paper['settings']['modes'] == ['pd', 'flc', 'lyapunov']
-    assert [b['population'] * b['generations'] for b in paper['budgets']][-1] == 15360
+    assert [b['population'] * b['generations'] for b in paper['budgets']][-2:] == [15360,
+                                                                                   30720]
     assert all(all(b['open'].values()) for b in paper['budgets'][2:])
-    assert [len(b['not_ties']) for b in paper['budgets']] == [2, 10, 0, 0, 6, 4]
-    assert [c['n_changed'] for c in paper['changes']] == [12, 10, 0, 6, 8]
+    assert [len(b['not_ties']) for b in paper['budgets']] == [2, 10, 0, 0, 6, 4, 4]
+    assert [c['n_changed'] for c in paper['changes']] == [12, 10, 0, 6, 8, 4]
     assert paper['settled_at'] is None
     # rows: scenario, case, link, a, b (in name order), verdict of a against b
-    assert {tuple(r) for r in paper['budgets'][-1]['not_ties']} == {
+    assert {tuple(r) for r in paper['budgets'][6]['not_ties']} == {
+        ('step', 'nominal', 1, 'flc', 'pd', '<'),
+        ('step', 'uncertain', 1, 'flc', 'lyapunov', '<'),
+        ('step', 'uncertain', 2, 'flc', 'pd', '>'),
+        ('step', 'uncertain', 2, 'lyapunov', 'pd', '>')}
+    assert {tuple(r) for r in paper['budgets'][5]['not_ties']} == {
         ('step', 'nominal', 3, 'flc', 'pd', '<'), ('step', 'uncertain', 1, 'flc', 'pd', '>'),
         ('step', 'uncertain', 2, 'flc', 'pd', '>'),
         ('step', 'uncertain', 2, 'lyapunov', 'pd', '>')}
-    assert {tuple(r) for r in paper['budgets'][-2]['not_ties']} == {
+    assert {tuple(r) for r in paper['budgets'][4]['not_ties']} == {
         ('ramp', case, 1, fuzzy, 'pd', '>') for case in ('nominal', 'uncertain')
         for fuzzy in ('flc', 'lyapunov')} | {
         ('step', 'nominal', 1, 'lyapunov', 'pd', '>'), ('step', 'nominal', 3, 'flc', 'pd', '<')}
@@ -324,9 +331,22 @@ def test_budget_sentences_match_the_json():
     at_240 = paper['changes'][4]['cost_verdicts']
     assert {m: (v['verdict'], f"{v['p_value']:.2g}") for m, v in at_240.items()} == {
         'pd': ('<', '0.039'), 'flc': ('<', '0.0078'), 'lyapunov': ('<', '0.039')}
-    means = [f"{sum(paper['budgets'][-1]['cost'][m]) / 8:.4f}" for m in ('pd', 'flc', 'lyapunov')]
+    means = [f"{sum(paper['budgets'][5]['cost'][m]) / 8:.4f}" for m in ('pd', 'flc', 'lyapunov')]
     assert means == ['0.1223', '0.1219', '0.1221']
     assert '0.1223, 0.1219 and 0.1221 at 64 x 240' in tuning_md
+    # "From 64 x 240 to 64 x 480 it no longer falls: 0.1220, 0.1218 and 0.1217, with no
+    # seed-paired difference (p = 0.55, 0.74 and 0.64)"
+    means = [f"{sum(paper['budgets'][6]['cost'][m]) / 8:.4f}" for m in ('pd', 'flc', 'lyapunov')]
+    assert means == ['0.1220', '0.1218', '0.1217']
+    assert 'it no longer falls: 0.1220, 0.1218 and 0.1217' in tuning_md
+    at_480 = paper['changes'][5]['cost_verdicts']
+    assert {m: (v['verdict'], f"{v['p_value']:.2g}") for m, v in at_480.items()} == {
+        'pd': ('~', '0.55'), 'flc': ('~', '0.74'), 'lyapunov': ('~', '0.64')}
+    assert '(p = 0.55, 0.74 and 0.64)' in tuning_md
+    # the two verdicts 64 x 240 and 64 x 480 share
+    shared = ({tuple(r) for r in paper['budgets'][5]['not_ties']}
+              & {tuple(r) for r in paper['budgets'][6]['not_ties']})
+    assert shared == {('step', 'uncertain', 2, m, 'pd', '>') for m in ('flc', 'lyapunov')}
     every = json.loads((DOCS / 'paper_study_budget' / 'all_modes' / 'budget.json').read_text())
     to_60, to_120 = every['changes'][2]['changed'], every['changes'][3]['changed']
     assert len(to_60) == 5 and all('fgs' in row[3:5] for row in to_60)
