@@ -11,6 +11,10 @@ gains:
     kp: [0.5784572538135754, 21.994613043661165, 3.9721610010968442]
     kd: [0.06502253029076853, 0.8260186145117626, 0.2566311600297283]
     ku: [5355.9260351403345, 165.09421510282903, 3257.5780397363133]
+  fgs:
+    kp: [2236.645943153023, 2532.977296662069, 17621.13507302268]
+    kd: [269.5725565003576, 202.5429303608478, 1260.6754150190054]
+    ku: [0.029451593316653205, 0.009522239046632295, 0.722260486618591]
 tuner: puma-fuzzy-ctc study table2 (lowest-cost seed per mode)
 settings:
   seeds: [0, 1, 2, 3, 4, 5, 6, 7]
@@ -49,5 +53,9 @@ settings:
   pd_bounds: tuning.default_bounds
   verdict_rule: wilcoxon, two-sided, alpha 0.05, paired by tuner seed, every pair
     on its own; lower IAE is better
+  resumed_from:
+    file: /work/t480/table2.partial.json
+    modes: [flc, lyapunov, pd]
+    cluster: {where: local dask cluster, workers: 2, threads_per_worker: 1}
   boxes_from: docs/paper_study_open_64x240/table2.json
-seeds: {pd: 5, flc: 6, lyapunov: 2}
+seeds: {pd: 5, flc: 6, lyapunov: 2, fgs: 0}

@@ -354,18 +354,32 @@ def test_budget_sentences_match_the_json():
     assert every['settled_at'] is None
     assert all(all(b['open'].values()) for b in every['budgets'][2:])
     assert every['changes'][2]['cost_verdicts']['fgs']['verdict'] == '~'
+    # docs/paper_reading.md: "the 64 x 480 result's own `family_wise` section says the same"
+    fw = json.loads((DOCS / 'paper_study_open_64x480' / 'table2.json').read_text())['family_wise']
+    assert fw['family_size'] == 72 and fw['not_ties'] == 4 and fw['remaining'] == []
     fgs_120 = every['changes'][3]['cost_verdicts']['fgs']
     assert fgs_120['verdict'] == '<' and f"p = {fgs_120['p_value']:.2g})" in tuning_md
     assert [sum('fgs' in row[3:5] for row in b['not_ties'])
-            for b in every['budgets'][3:]] == [4, 2, 13]
+            for b in every['budgets'][3:]] == [4, 2, 13, 0]
     assert [f"{sum(b['cost']['fgs']) / 8:.4f}" for b in every['budgets'][2:]] == [
-        '0.1286', '0.1258', '0.1235', '0.1229']
+        '0.1286', '0.1258', '0.1235', '0.1229', '0.1220']
+    # "At 64 x 480 its search moved on again (cost 0.1229 -> 0.1220, p = 0.016, while the
+    # other three no longer improved) ... 17 verdicts change ..., 13 of them fgs's, and the
+    # 4 that are not ties at 64 x 480 are the three modes' above"
+    to_480 = every['changes'][5]
+    assert {m: v['verdict'] for m, v in to_480['cost_verdicts'].items()} == {
+        'pd': '~', 'flc': '~', 'lyapunov': '~', 'fgs': '<'}
+    assert f"{to_480['cost_verdicts']['fgs']['p_value']:.2g}" == '0.016'
+    assert 'cost 0.1229 -> 0.1220, p = 0.016' in tuning_md
+    assert to_480['n_changed'] == 17 and sum('fgs' in r[3:5] for r in to_480['changed']) == 13
+    assert ({tuple(r) for r in every['budgets'][6]['not_ties']}
+            == {tuple(r) for r in paper['budgets'][6]['not_ties']})
     to_240 = every['changes'][4]
     assert to_240['n_changed'] == 21 and sum('fgs' in r[3:5] for r in to_240['changed']) == 13
     assert f"{to_240['cost_verdicts']['fgs']['p_value']:.2f}" == '0.20'
     assert to_240['cost_verdicts']['fgs']['verdict'] == '~'
     # "10 of the 13 say one thing, fgs above the others on the ramp (links 2 and 3)"
-    ramp = [r for r in every['budgets'][-1]['not_ties'] if 'fgs' in r[3:5] and r[0] == 'ramp']
+    ramp = [r for r in every['budgets'][5]['not_ties'] if 'fgs' in r[3:5] and r[0] == 'ramp']
     assert len(ramp) == 10 and all(r[2] in (2, 3) and r[3] == 'fgs' and r[5] == '>'
                                    for r in ramp)
     assert every['settled_at'] is None
