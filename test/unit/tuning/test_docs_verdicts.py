@@ -142,17 +142,16 @@ def test_heldout_verdicts_at_64x480_against_the_earlier_budgets():
     # docs/tuning.md: with the 64 x 480 gains "13 held-out pairs are not ties, none of them
     # among the 18 of 64 x 120 and 3 among the 21 of 64 x 30, and every stability run
     # converges"
-    def not_ties(budget):
-        data = json.loads((DOCS / f'paper_study_open_{budget}' / 'heldout' / 'heldout.json')
-                          .read_text())
-        return {(case, case_j, v['a'], v['b'], v['verdict'])
-                for case, links in data['verdicts'].items()
-                for case_j, pairs in enumerate(links) for v in pairs if v['verdict'] != '~'}
-    late, mid, early = (not_ties(b) for b in ('64x480', '64x120', '64x30'))
+    late, mid, early = (json.loads((DOCS / f'paper_study_open_{b}' / 'heldout' / 'heldout.json')
+                                   .read_text()) for b in ('64x480', '64x120', '64x30'))
+    assert late['settings']['table2_settings']['generations'] == 480
+    late, mid, early = (_not_ties(data) for data in (late, mid, early))
     assert (len(late), len(mid), len(early)) == (13, 18, 21)
     assert len(late & mid) == 0 and len(late & early) == 3
     stability = json.loads((DOCS / 'paper_study_open_64x480' / 'stability' / 'stability.json')
                            .read_text())
+    assert stability['settings']['gains_file'] == \
+        'docs/paper_study_open_64x480/table2_gains.yaml'
     runs = [r for mode in stability['modes'].values() for joint in mode.values()
             for r in joint['runs']]
     assert runs and all(r['converged'] for r in runs)
