@@ -95,6 +95,9 @@ def add_parser(sub):
     p.add_argument('--resume', action='store_true',
                    help='table2: take the modes that OUT/table2.partial.json (a run of the '
                         'same settings that stopped) finished, and tune only the others')
+    p.add_argument('--seeds-from', nargs='+', default=[], metavar='FILE',
+                   help='table2: take the seeds these table2 results (same budget, same '
+                        'box) tuned instead of tuning them again: more seeds for a study')
     p.add_argument('--results', nargs='+', default=[], metavar='FILE',
                    help='budget: table2 result files in order of growing budget; '
                         'familywise: study results with verdicts')
@@ -133,7 +136,7 @@ def _resumed_modes(partial, settings, modes):
                         'in its --out directory); run without --resume')
     data = _read_result(partial)
     theirs = {k: v for k, v in data.get('settings', {}).items()
-              if k not in ('cluster', 'boxes_from')}
+              if k not in ('cluster', 'boxes_from', 'seeds_from', 'reused_seeds')}
     ours = json.loads(json.dumps(settings.to_dict()))
     differ = sorted(k for k in set(theirs) | set(ours) if theirs.get(k) != ours.get(k))
     if differ or not isinstance(data.get('modes'), dict):
@@ -143,6 +146,25 @@ def _resumed_modes(partial, settings, modes):
     done = {m: e for m, e in data['modes'].items() if m in modes}
     return done, {'file': str(partial), 'modes': sorted(done),
                   'cluster': data['settings'].get('cluster')}
+
+
+def _reused_seeds(files, settings):
+    """
+    Return ``{mode: {seed: ReusedSeed}}`` of the --seeds-from files (`reusable_seeds`).
+
+    A seed that two files hold with other gains is refused: which to take would be a guess.
+    """
+    from puma_fuzzy_ctc.tuning.seeds_from import reusable_seeds
+    out = {}
+    for name in files:
+        for mode, seeds in reusable_seeds(_read_result(name), settings, name).items():
+            mine = out.setdefault(mode, {})
+            for seed, rec in seeds.items():
+                old = mine.setdefault(seed, rec)
+                if (old.gains.to_dict(), old.box) != (rec.gains.to_dict(), rec.box):
+                    raise UserError(f'--seeds-from: {mode} seed {seed} is in {old.source} '
+                                    f'and {name} with other gains or box; give one of them')
+    return out
 
 
 def _read_result(path):
@@ -156,6 +178,7 @@ def _read_result(path):
 _ONLY_FOR = {'from_json': ('--from-json', ('table2', 'lyapunov-tables', 'heldout')),
              'boxes_from': ('--boxes-from', ('table2', 'lyapunov-tables')),
              'resume': ('--resume', ('table2',)),
+             'seeds_from': ('--seeds-from', ('table2',)),
              'results': ('--results', ('budget', 'familywise')),
              'gains': ('--gains', ('robustness', 'effort', 'stability', 'mismatch'))}
 
@@ -169,12 +192,40 @@ def _check_options(args):
     if args.resume and args.from_json:
         raise UserError('--resume tunes the modes a stopped run left; --from-json tunes '
                         'nothing: give one of them')
+    if args.seeds_from and args.from_json:
+        raise UserError('--seeds-from takes tuned seeds into a run that tunes; --from-json '
+                        'tunes nothing: give one of them')
+
+
+def _table2(args, out, progress, cluster):
+    """Run `study table2` (resumed, with seeds taken from files); returns (result, Markdown)."""
+    from puma_fuzzy_ctc.tuning import reports
+    from puma_fuzzy_ctc.tuning.studies import table2_study
+    partial = out / 'table2.partial.json'
+    settings = _settings(args)
+    done, resumed = _resumed_modes(partial, settings, args.modes) if args.resume \
+        else ({}, None)
+    reuse = _reused_seeds(args.seeds_from, settings) if args.seeds_from else None
+    result = table2_study(settings, modes=tuple(args.modes), progress=progress,
+                          cluster=cluster, done=done, reuse=reuse,
+                          save=lambda r: partial.write_text(json.dumps(
+                              {**r, 'settings': {**r['settings'],
+                                                 'cluster': cluster.to_dict()}},
+                              indent=1)))
+    if resumed:
+        result['settings']['resumed_from'] = resumed
+    if args.boxes_from:
+        result['settings']['boxes_from'] = args.boxes_from
+    if args.seeds_from:
+        result['settings']['seeds_from'] = list(args.seeds_from)
+    _write_best_gains(out / 'table2_gains.yaml', result)
+    return result, reports.table2_markdown(result)
 
 
 def _study(args, out, progress, cluster):
     """Run the chosen study; returns (result, Markdown)."""
     from puma_fuzzy_ctc.tuning import reports
-    from puma_fuzzy_ctc.tuning.studies import lyapunov_tables_study, reverdict, table2_study
+    from puma_fuzzy_ctc.tuning.studies import lyapunov_tables_study, reverdict
     if args.study == 'heldout':
         from puma_fuzzy_ctc.tuning.heldout import heldout_study
         if not args.from_json:
@@ -200,22 +251,7 @@ def _study(args, out, progress, cluster):
         result = lyapunov_tables_study(_settings(args), progress=progress, cluster=cluster)
         return result, reports.tables_markdown(result)
     if args.study == 'table2':
-        partial = out / 'table2.partial.json'
-        settings = _settings(args)
-        done, resumed = _resumed_modes(partial, settings, args.modes) if args.resume \
-            else ({}, None)
-        result = table2_study(settings, modes=tuple(args.modes), progress=progress,
-                              cluster=cluster, done=done,
-                              save=lambda r: partial.write_text(json.dumps(
-                                  {**r, 'settings': {**r['settings'],
-                                                     'cluster': cluster.to_dict()}},
-                                  indent=1)))
-        if resumed:
-            result['settings']['resumed_from'] = resumed
-        if args.boxes_from:
-            result['settings']['boxes_from'] = args.boxes_from
-        _write_best_gains(out / 'table2_gains.yaml', result)
-        return result, reports.table2_markdown(result)
+        return _table2(args, out, progress, cluster)
     if args.gains and not Path(args.gains).is_file():
         raise UserError(f'gains file {args.gains!r} does not exist; run `puma-fuzzy-ctc study '
                         f'table2` (it writes table2_gains.yaml) or drop --gains')

@@ -15,14 +15,25 @@ each with its paired verdicts (`tuning.studies.verdicts`), and reports for each:
 
 The ranking has stopped changing with the budget at the first budget whose verdicts every
 larger one repeats (``settled_at``; None when the largest budget still changed one).
+
+Each pair judged on its own at ``alpha`` is a rule a settled ranking cannot pass where most
+pairs do not differ: of 36 such pairs about 1.8 come out "<" or ">" by chance at 0.05, and
+another run of the same budget draws another 1.8. So the study also judges each budget's
+pairs as one family (Holm's step-down correction, `evaluation.paired.family_wise`): a
+verdict Holm does not keep counts as "~". That ranking has settled at the first budget
+whose family-wise verdicts every larger one repeats (``settled_at_family_wise``), every box
+open, and every one of those budgets with seeds enough that a difference could pass Holm at
+all (the exact Wilcoxon test's smallest p over the seeds at most alpha over the family
+size); with fewer, "all ties" would be the test's blindness, not a ranking.
+
 Results with other scenarios, plant cases or modes cannot be compared and are refused
 with one line naming the file.
 """
 
 from puma_fuzzy_ctc.errors import UserError
-from puma_fuzzy_ctc.evaluation.paired import paired_verdict
+from puma_fuzzy_ctc.evaluation.paired import family_wise, paired_verdict, smallest_wilcoxon_p
 
-__all__ = ['budget_study', 'budget_markdown', 'verdict_map']
+__all__ = ['budget_study', 'budget_markdown', 'verdict_map', 'family_wise_map']
 
 
 def verdict_map(result, modes=None):
@@ -48,6 +59,38 @@ def verdict_map(result, modes=None):
     return out
 
 
+def _pairs_of(result, modes):
+    """Return the result's verdict tree with only the pairs of two of ``modes``."""
+    return {scenario: {case: [[v for v in pairs if v['a'] in modes and v['b'] in modes]
+                              for pairs in links] for case, links in cases.items()}
+            for scenario, cases in (result.get('verdicts') or {}).items()}
+
+
+def family_wise_map(result, modes):
+    """
+    Return (`verdict_map` after Holm's correction over the pairs of ``modes``, the Holm summary).
+
+    Every pair of the family is a key; a verdict Holm's correction does not keep is "~".
+    The summary is `evaluation.paired.family_wise`'s, with ``detectable``: whether the
+    seeds could give a p small enough for the family's first Holm step (for paired t,
+    always).
+    """
+    tree = _pairs_of(result, modes)
+    holm = family_wise(tree)
+    out = {k: '~' for k in verdict_map(result, modes)}
+    flip = {'<': '>', '>': '<'}
+    for r in holm['remaining']:
+        scenario, case, link = r['where'].split(' / ')
+        a, b, verdict = r['a'], r['b'], r['verdict']
+        if a > b:
+            a, b, verdict = b, a, flip[verdict]
+        out[(scenario, case, int(link.split()[1]), a, b)] = verdict
+    smallest = holm.get('smallest_possible_p')
+    holm['detectable'] = bool(holm['family_size']) and (
+        smallest is None or smallest <= holm['alpha'] / holm['family_size'])
+    return out, holm
+
+
 def _entry(name, result, chosen):
     settings = result['settings']
     modes = {m: e for m, e in result['modes'].items() if m in chosen}
@@ -56,6 +99,8 @@ def _entry(name, result, chosen):
         raise UserError(f'{name} has no mode {", ".join(missing)}; choose --modes among '
                         f'{", ".join(sorted(result["modes"]))}')
     verdicts = verdict_map(result, chosen)
+    fw_map, holm = family_wise_map(result, chosen)
+    seeds = len(settings['seeds'])
     return {
         'name': name,
         'population': settings['population'], 'generations': settings['generations'],
@@ -64,6 +109,15 @@ def _entry(name, result, chosen):
         'open': {m: not e['boxes'][-1]['any_at_bound'] for m, e in modes.items()},
         'verdicts': len(verdicts),
         'not_ties': [list(k) + [v] for k, v in sorted(verdicts.items()) if v != '~'],
+        'family_wise': {
+            'family_size': holm['family_size'], 'alpha': holm['alpha'],
+            'first_step_level': (holm['alpha'] / holm['family_size']
+                                 if holm['family_size'] else None),
+            'smallest_possible_p': holm.get('smallest_possible_p',
+                                            smallest_wilcoxon_p(seeds)
+                                            if settings.get('test') == 'wilcoxon' else None),
+            'smallest_p': holm['smallest_p'], 'detectable': holm['detectable'],
+            'not_ties': [list(k) + [v] for k, v in sorted(fw_map.items()) if v != '~']},
         'cost': {m: [e['gains'][str(s)]['cost'] for s in settings['seeds']]
                  for m, e in modes.items()},
     }
@@ -75,12 +129,17 @@ def _check(name, result):
                         f'"modes" and "verdicts"; rerun it with 6 or more seeds)')
 
 
-def _changes(prev, cur, prev_map, cur_map, test, alpha):
+def _changed(prev_map, cur_map):
+    return [list(k) + [prev_map[k], cur_map[k]] for k in sorted(cur_map)
+            if prev_map[k] != cur_map[k]]
+
+
+def _changes(prev, cur, prev_map, cur_map, test, alpha, prev_fw, cur_fw):
     if set(prev_map) != set(cur_map):
         raise UserError(f'{cur["name"]} does not judge the same scenarios, cases, links and '
                         f'modes as {prev["name"]}; give results of one study at other budgets')
-    changed = [list(k) + [prev_map[k], cur_map[k]] for k in sorted(cur_map)
-               if prev_map[k] != cur_map[k]]
+    changed = _changed(prev_map, cur_map)
+    changed_fw = _changed(prev_fw, cur_fw)
     cost, skipped = {}, None
     if prev['seeds'] == cur['seeds']:
         for m in cur['modes']:
@@ -90,7 +149,9 @@ def _changes(prev, cur, prev_map, cur_map, test, alpha):
         skipped = (f'no paired cost test: seeds {prev["seeds"]} against {cur["seeds"]}; '
                    'run both budgets with the same --seeds')
     return {'from': prev['name'], 'to': cur['name'], 'changed': changed,
-            'n_changed': len(changed), 'n_verdicts': len(cur_map), 'cost_verdicts': cost,
+            'n_changed': len(changed), 'n_verdicts': len(cur_map),
+            'changed_family_wise': changed_fw, 'n_changed_family_wise': len(changed_fw),
+            'cost_verdicts': cost,
             'cost_test_skipped': skipped}
 
 
@@ -129,19 +190,35 @@ def budget_study(results, modes, test='wilcoxon', alpha=0.05):
             raise UserError(f'{name}: not a `study table2` result (unreadable: {exc!r}); give the '
                             f'table2.json a `study table2` run wrote') from None
     maps = [verdict_map(r, modes) for _, r in results]
-    changes = [_changes(entries[i - 1], entries[i], maps[i - 1], maps[i], test, alpha)
+    fw_maps = [family_wise_map(r, modes)[0] for _, r in results]
+    changes = [_changes(entries[i - 1], entries[i], maps[i - 1], maps[i], test, alpha,
+                        fw_maps[i - 1], fw_maps[i])
                for i in range(1, len(entries))]
-    settled = None   # the first budget after which no verdict changes, every box open
-    for i in range(len(changes) - 1, -1, -1):
-        if changes[i]['n_changed'] or not all(entries[i + 1]['open'].values()):
-            break
-        if all(entries[i]['open'].values()):
-            settled = entries[i]['name']
     return {'settings': {'modes': list(modes), 'test': test, 'alpha': alpha,
                          'files': [name for name, _ in results],
                          'rule': 'settled at the first budget whose verdicts every larger '
-                                 'budget repeats, every box open at all of them'},
-            'budgets': entries, 'changes': changes, 'settled_at': settled}
+                                 'budget repeats, every box open at all of them',
+                         'rule_family_wise': 'settled at the first budget whose family-wise '
+                                             "verdicts (Holm over the modes' pairs) every "
+                                             'larger budget repeats, every box open and a '
+                                             'difference detectable at all of them'},
+            'budgets': entries, 'changes': changes,
+            'settled_at': _settled(entries, changes, 'n_changed'),
+            'settled_at_family_wise': _settled(entries, changes, 'n_changed_family_wise',
+                                               detectable=True)}
+
+
+def _settled(entries, changes, key, detectable=False):
+    """Return the first budget after which no verdict (``key`` counts them) changes, or None."""
+    def fit(e):
+        return all(e['open'].values()) and (not detectable or e['family_wise']['detectable'])
+    settled = None
+    for i in range(len(changes) - 1, -1, -1):
+        if changes[i][key] or not fit(entries[i + 1]):
+            break
+        if fit(entries[i]):
+            settled = entries[i]['name']
+    return settled
 
 
 def _verdict_text(row):
@@ -152,26 +229,44 @@ def _verdict_text(row):
 def budget_markdown(result):
     """Markdown tables of a `budget_study` result."""
     lines = ['| budget | evaluations per seed | seeds | every box open | verdicts not ties '
-             '| changed from the budget before |', '|---|---|---|---|---|---|']
+             '| changed from the budget before | family-wise: detectable | family-wise: not '
+             'ties | family-wise: changed |', '|---|---|---|---|---|---|---|---|---|']
     changed = {c['to']: c['n_changed'] for c in result['changes']}
+    changed_fw = {c['to']: c['n_changed_family_wise'] for c in result['changes']}
     for e in result['budgets']:
+        fw = e['family_wise']
+        smallest = fw['smallest_possible_p']
+        can = (f'{"yes" if fw["detectable"] else "no"} (smallest p '
+               f'{smallest:.2g} vs {fw["first_step_level"]:.2g})' if smallest is not None
+               else 'yes' if fw['detectable'] else 'no')
         lines.append(f'| {e["population"]} x {e["generations"]} ({e["name"]}) | '
                      f'{e["evaluations_per_seed"]} | {len(e["seeds"])} | '
                      f'{"yes" if all(e["open"].values()) else "no"} | '
                      f'{len(e["not_ties"])} of {e["verdicts"]} | '
-                     f'{changed.get(e["name"], "-")} |')
+                     f'{changed.get(e["name"], "-")} | {can} | '
+                     f'{len(fw["not_ties"])} of {fw["family_size"]} | '
+                     f'{changed_fw.get(e["name"], "-")} |')
     for e in result['budgets']:
         lines += ['', f'Not ties at {e["population"]} x {e["generations"]}: '
                   + ('; '.join(_verdict_text(r) for r in e['not_ties']) or 'none')]
+        if e['family_wise']['not_ties']:
+            lines.append('- family-wise: ' + '; '.join(
+                _verdict_text(r) for r in e['family_wise']['not_ties']))
     for c in result['changes']:
         lines += ['', f'From {c["from"]} to {c["to"]}: '
                   + ('; '.join(f'{s} {k} link {j}: {a} {v0} {b} -> {a} {v1} {b}'
                                for s, k, j, a, b, v0, v1 in c['changed']) or 'no change')]
+        if c['changed_family_wise']:
+            lines.append('- family-wise: ' + '; '.join(
+                f'{s} {k} link {j}: {a} {v0} {b} -> {a} {v1} {b}'
+                for s, k, j, a, b, v0, v1 in c['changed_family_wise']))
         for m, v in c['cost_verdicts'].items():
             lines.append(f'- {m} tuned cost, larger budget {v["verdict"]} smaller '
                          f'(p = {v["p_value"]:.2g})')
         if c.get('cost_test_skipped'):
             lines.append(f'- {c["cost_test_skipped"]}')
     lines += ['', f'Settled at: {result["settled_at"] or "not reached"} '
-              f'({result["settings"]["rule"]}).']
+              f'({result["settings"]["rule"]}).',
+              '', f'Settled at, family-wise: {result["settled_at_family_wise"] or "not reached"}'
+              f' ({result["settings"]["rule_family_wise"]}).']
     return '\n'.join(lines)

@@ -30,6 +30,8 @@ from puma_fuzzy_ctc.evaluation.metrics import tracking_metrics
 from puma_fuzzy_ctc.evaluation.paired import MIN_PAIRS, TESTS, pairwise_verdicts, ranking_text
 from puma_fuzzy_ctc.model.params import DEFAULT_SET, load_parameter_set
 from puma_fuzzy_ctc.simulation.simulate import simulate
+from puma_fuzzy_ctc.tuning.boxes import AT_BOUND_MARGIN, at_bound, start_boxes_from
+from puma_fuzzy_ctc.tuning.boxes import widened as _widened
 from puma_fuzzy_ctc.tuning.cost import TuningCost
 from puma_fuzzy_ctc.tuning.search import DEFAULT_UPDATE, default_bounds, tune
 
@@ -40,8 +42,6 @@ __all__ = ['StudySettings', 'link_errors', 'tuned_gains', 'lyapunov_tables_study
 #: Plant cases of the tables: the nominal plant and the mean over uncertain draws.
 CASES = ('nominal', 'uncertain')
 PD_BOXES = ('default', 'matched')
-#: A tuned gain within this share of a bound of its box counts as at the bound.
-AT_BOUND_MARGIN = 0.02
 
 
 def _bounds(mode, settings):
@@ -54,48 +54,6 @@ def _bounds(mode, settings):
     g = axis_slope(standard_table())
     return {'kp': (g * fuzzy['ku'][0] * fuzzy['kp'][0], g * fuzzy['ku'][1] * fuzzy['kp'][1]),
             'kd': (g * fuzzy['ku'][0] * fuzzy['kd'][0], g * fuzzy['ku'][1] * fuzzy['kd'][1])}
-
-
-def at_bound(gains, bounds, margin=AT_BOUND_MARGIN):
-    """
-    Which gains lie within ``margin`` (relative) of their search box's bounds.
-
-    Parameters
-    ----------
-    gains : mapping
-        ``kp``, ``kd`` (and ``ku``) of 3 joints each.
-    bounds : mapping
-        ``{gain: (low, high)}``, the box the gains were tuned in.
-    margin : float
-        Share of a bound's value counted as at the bound (default 2 %).
-
-    Returns
-    -------
-    dict
-        ``{gain: [3 of None, 'low' or 'high']}``: ``low`` when ``g <= low (1 + margin)``,
-        ``high`` when ``g >= high (1 - margin)``.
-
-    """
-    out = {}
-    for name, (lo, hi) in bounds.items():
-        flags = []
-        for g in gains[name]:
-            flags.append('low' if g <= lo * (1 + margin) else
-                         'high' if g >= hi * (1 - margin) else None)
-        out[name] = flags
-    return out
-
-
-def _widened(bounds, flags_per_seed, factor):
-    """Return the box with every bound a seed's gain touched moved out by ``factor``."""
-    new = {k: list(v) for k, v in bounds.items()}
-    for flags in flags_per_seed:
-        for name, per_joint in flags.items():
-            if 'low' in per_joint:
-                new[name][0] = bounds[name][0] / factor
-            if 'high' in per_joint:
-                new[name][1] = bounds[name][1] * factor
-    return {k: tuple(v) for k, v in new.items()}
 
 
 @dataclass(frozen=True)
@@ -213,12 +171,24 @@ def _errors_task(task):
     return link_errors(*task)
 
 
-def _tune_seeds(mode, settings, rules, progress, label, bounds, cluster):
+def _tune_seeds(mode, settings, rules, progress, label, bounds, cluster, reuse=None):
+    """
+    Tune every seed of ``settings`` in ``bounds``, taking those ``reuse`` holds for that box.
+
+    ``reuse``: ``{seed: record}`` (`tuning.seeds_from.reusable_seeds`); a record counts
+    only when its box is ``bounds``, since the box is part of what a seed's result depends
+    on. Returns one result per seed, in the settings' order, and the seeds taken.
+    """
+    box = {k: [float(v[0]), float(v[1])] for k, v in bounds.items()}
+    taken = {s: r for s, r in (reuse or {}).items() if s in settings.seeds and r.box == box}
+    todo = [s for s in settings.seeds if s not in taken]
     if progress:
-        progress(f'{label}: tuning seeds {list(settings.seeds)} '
-                 f'({cluster.to_dict()["where"]})')
-    return cluster.map(_tune_task, [(mode, seed, settings, rules, bounds)
-                                    for seed in settings.seeds])
+        also = f'; seeds {sorted(taken)} taken from {taken[min(taken)].source}' if taken \
+            else ''
+        progress(f'{label}: tuning seeds {todo} ({cluster.to_dict()["where"]}){also}')
+    tuned = dict(zip(todo, cluster.map(_tune_task, [(mode, seed, settings, rules, bounds)
+                                                    for seed in todo]) if todo else []))
+    return [taken[s] if s in taken else tuned[s] for s in settings.seeds], sorted(taken)
 
 
 def _start_box(mode, settings):
@@ -228,36 +198,21 @@ def _start_box(mode, settings):
     return _bounds(mode, settings) or default_bounds(mode)
 
 
-def start_boxes_from(result):
+def _tuned_entry(mode, settings, rules, progress, label, cluster=None, reuse=None,
+                 reused=None):
     """
-    Return the last search box of every mode of an earlier `table2_study` result.
+    Tune ``mode`` for every seed, opening its box round by round; returns its entry.
 
-    Raises `UserError` naming the problem when ``result`` is not such a result.
+    ``reuse``: ``{seed: ReusedSeed}`` taken where their box is the round's; the seeds the
+    last round took go into the list ``reused``.
     """
-    modes = result.get('modes') if isinstance(result, dict) else None
-    if not isinstance(modes, dict) or not modes:
-        raise UserError('--boxes-from needs a `study table2` result (its JSON has "modes")')
-    out = {}
-    for mode, entry in modes.items():
-        box = entry.get('bounds') if isinstance(entry, dict) else None
-        try:
-            out[mode] = {k: [float(v[0]), float(v[1])] for k, v in box.items()}
-        except (AttributeError, TypeError, IndexError, ValueError):
-            raise UserError(f'--boxes-from: mode {mode!r} has no readable "bounds" '
-                            f'({{gain: [low, high]}}); give a table2 result') from None
-        if any(not 0 < lo < hi for lo, hi in out[mode].values()):
-            raise UserError(f'--boxes-from: mode {mode!r} has a bound that is not '
-                            f'0 < low < high: {out[mode]}')
-    return out
-
-
-def _tuned_entry(mode, settings, rules, progress, label, cluster=None):
     from puma_fuzzy_ctc.evaluation.cluster import Cluster
     cluster = cluster or Cluster()
     bounds = _start_box(mode, settings)
     boxes = []
     for round_ in range(settings.open_rounds + 1):
-        results = _tune_seeds(mode, settings, rules, progress, label, bounds, cluster)
+        results, taken = _tune_seeds(mode, settings, rules, progress, label, bounds, cluster,
+                                     reuse)
         flags = [at_bound(r.gains.to_dict(), bounds) for r in results]
         touched = any(f for per in flags for fl in per.values() for f in fl)
         boxes.append({'bounds': {k: list(v) for k, v in bounds.items()},
@@ -265,6 +220,8 @@ def _tuned_entry(mode, settings, rules, progress, label, cluster=None):
         if not touched or round_ == settings.open_rounds:
             break
         bounds = _widened(bounds, flags, settings.open_factor)
+    if reused is not None:
+        reused.extend(taken)
     gains = {int(seed): {**result.gains.to_dict(), 'cost': result.cost, 'at_bound': flag}
              for seed, result, flag in zip(settings.seeds, results, flags)}
     per_seed = cluster.map(_errors_task, [(mode, r.gains, settings, rules) for r in results])
@@ -364,12 +321,16 @@ def rankings(verdicts_by_scenario):
             for name, cases in verdicts_by_scenario.items()}
 
 
-def table2_study(settings, modes=MODES, progress=None, cluster=None, save=None, done=None):
+def table2_study(settings, modes=MODES, progress=None, cluster=None, save=None, done=None,
+                 reuse=None):
     """
     Measure the paper's Table 2: error per link of each mode with its tuned gains.
 
     ``done``: tuned entries of modes finished by an earlier run of the same settings (a
-    partial file's ``modes``), taken as they are instead of tuned again.
+    partial file's ``modes``), taken as they are instead of tuned again. ``reuse``:
+    ``{mode: {seed: ReusedSeed}}`` (`tuning.seeds_from.reusable_seeds`), seeds tuned by
+    earlier runs, taken where their box is the round's; which were taken goes into the
+    settings' ``reused_seeds``. Their errors are measured again like every seed's.
 
     Returns
     -------
@@ -384,7 +345,11 @@ def table2_study(settings, modes=MODES, progress=None, cluster=None, save=None, 
         if done and mode in done:
             out['modes'][mode] = done[mode]
             continue
-        out['modes'][mode] = _tuned_entry(mode, settings, None, progress, mode, cluster)
+        taken = []
+        out['modes'][mode] = _tuned_entry(mode, settings, None, progress, mode, cluster,
+                                          (reuse or {}).get(mode), taken)
+        if reuse is not None:
+            out['settings'].setdefault('reused_seeds', {})[mode] = taken
         if save:
             save(out)   # a long run keeps every mode it finished
     out['verdicts'] = verdicts({m: e['per_seed'] for m, e in out['modes'].items()}, settings)

@@ -1,6 +1,7 @@
 """``puma-fuzzy-ctc study``: its Markdown tables, its gains file and its options."""
 
 import json
+from pathlib import Path
 
 import pytest
 import yaml
@@ -102,7 +103,6 @@ def test_boxes_from_reaches_the_study_and_a_bad_file_fails_first(monkeypatch, ca
 
 
 def test_a_rejudged_result_keeps_where_it_was_tuned(tmp_path):
-    from pathlib import Path
     source = Path(__file__).resolve().parents[3] / 'docs' / 'paper_study_open' / 'table2.json'
     earlier = json.loads(source.read_text())
     earlier['settings']['cluster'] = {'where': 'local dask cluster', 'workers': 2}
@@ -122,7 +122,6 @@ def test_a_rejudged_result_keeps_where_it_was_tuned(tmp_path):
 
 
 def test_familywise_reads_study_results_and_a_study_writes_its_own(tmp_path, capsys):
-    from pathlib import Path
     docs = Path(__file__).resolve().parents[3] / 'docs'
     held = docs / 'paper_study' / 'heldout' / 'heldout.json'     # paired t, five seeds
     table2 = docs / 'paper_study_open_64x240' / 'table2.json'      # Wilcoxon, eight seeds
@@ -205,10 +204,58 @@ def test_resume_tunes_only_the_unfinished_modes(monkeypatch, capsys, tmp_path):
     assert code == 2 and len(err) == 1 and '--from-json tunes nothing' in err[0], err
 
 
+def test_seeds_from_reads_the_files_and_refuses_what_it_cannot_take(monkeypatch, capsys,
+                                                                    tmp_path):
+    """
+    --seeds-from hands table2 the seeds of its files, or refuses them in one line.
+
+    That taking them changes no number is test_studies' (reusable_seeds). Refused before
+    anything is tuned: a file of another budget, an unreadable file, two files that
+    disagree on a seed, and --from-json with it.
+    """
+    docs = Path(__file__).resolve().parents[3] / 'docs' / 'paper_study_open'
+    first = docs / 'table2.json'      # 16 x 10, seeds 0..5
+    budget = ['--population', '16', '--generations', '10', '--open-rounds', '2']
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def captured(settings, **kwargs):
+        seen.update(kwargs['reuse'])
+        raise Stop
+    monkeypatch.setattr('puma_fuzzy_ctc.tuning.studies.table2_study', captured)
+    with pytest.raises(Stop):
+        cli_main(['study', 'table2', '--seeds', *map(str, range(8)), *budget,
+                  '--seeds-from', str(first), '--out', str(tmp_path / 'x')])
+    assert set(seen) == {'pd', 'flc', 'lyapunov', 'fgs'}
+    assert all(sorted(seeds) == list(range(6)) for seeds in seen.values())
+    data = json.loads(first.read_text())
+    assert seen['flc'][3].gains.to_dict() == {k: data['modes']['flc']['gains']['3'][k]
+                                              for k in ('kp', 'kd', 'ku')}
+    data['modes']['pd']['gains']['1']['kp'][0] *= 1.5
+    other = tmp_path / 'other.json'
+    other.write_text(json.dumps(data))
+    empty = tmp_path / 'empty.json'
+    empty.write_text(json.dumps({'settings': {}}))
+    capsys.readouterr()
+    for options, words in (
+            ([*budget, '--seeds-from', str(first), str(other)], 'pd seed 1 is in'),
+            ([*budget, '--seeds-from', str(docs / 'table2.md')], 'cannot read'),
+            ([*budget, '--seeds-from', str(empty)], 'not a `study table2` result'),
+            ([*budget[:3], '20', '--seeds-from', str(first)],
+             'other generations (generations 10)'),
+            (['--from-json', str(first), '--seeds-from', str(first)], 'give one of them')):
+        code = cli_main(['study', 'table2', *options, '--out', str(tmp_path / 'x')])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and words in err[0], (words, err)
+
+
 @pytest.mark.parametrize('study, option', [
     ('robustness', ['--results', 'a.json']), ('heldout', ['--boxes-from', 'a.json']),
     ('effort', ['--resume']), ('table2', ['--gains', 'g.yaml']),
-    ('mismatch', ['--from-json', 'a.json']), ('budget', ['--resume'])])
+    ('mismatch', ['--from-json', 'a.json']), ('budget', ['--resume']),
+    ('heldout', ['--seeds-from', 'a.json'])])
 def test_an_option_the_study_does_not_read_is_one_line(monkeypatch, capsys, tmp_path,
                                                        study, option):
     """Silently ignored options mislead: each is refused before anything runs."""

@@ -9,24 +9,32 @@ SEEDS = list(range(8))
 TWO = ('pd', 'flc')
 
 
-def _result(population, generations, link1='~', costs=None, open_=True, fgs=None):
+def _verdict(a, b, verdict, p=None, n=8):
+    """Return a verdict object as `evaluation.paired.paired_verdict` writes it (values made up)."""
+    p = p if p is not None else (0.5 if verdict == '~' else 2 / 2 ** n)
+    return {'a': a, 'b': b, 'values_a': [1.0] * n, 'values_b': [1.0] * n,
+            'test': 'wilcoxon', 'alpha': 0.05, 'p_value': p, 'verdict': verdict}
+
+
+def _result(population, generations, link1='~', costs=None, open_=True, fgs=None, p1=None,
+            seeds=SEEDS):
     """
     Return a table2 result: modes pd and flc, one scenario, both cases, three links.
 
-    ``link1`` is pd's verdict against flc on link 1; with ``fgs`` (its verdict against flc
-    on link 2) a third mode fgs.
+    ``link1`` is pd's verdict against flc on link 1 (``p1`` its p, default the smallest
+    the seeds allow); with ``fgs`` (its verdict against flc on link 2) a third mode fgs.
     """
     modes = TWO + (('fgs',) if fgs else ())
-    costs = costs or {m: [1.0] * 8 for m in modes}
-    links = [[{'a': 'pd', 'b': 'flc', 'verdict': link1}],
-             [{'a': 'pd', 'b': 'flc', 'verdict': '~'}],
-             [{'a': 'pd', 'b': 'flc', 'verdict': '~'}]]
+    n = len(seeds)
+    costs = costs or {m: [1.0] * n for m in modes}
+    links = [[_verdict('pd', 'flc', link1, p1, n)], [_verdict('pd', 'flc', '~', n=n)],
+             [_verdict('pd', 'flc', '~', n=n)]]
     if fgs:
-        links[1].append({'a': 'flc', 'b': 'fgs', 'verdict': fgs})
+        links[1].append(_verdict('flc', 'fgs', fgs, n=n))
     return {'settings': {'population': population, 'generations': generations,
-                         'seeds': SEEDS},
+                         'seeds': list(seeds), 'test': 'wilcoxon'},
             'modes': {m: {'boxes': [{'any_at_bound': not open_}],
-                          'gains': {str(s): {'cost': c} for s, c in zip(SEEDS, costs[m])}}
+                          'gains': {str(s): {'cost': c} for s, c in zip(seeds, costs[m])}}
                       for m in modes},
             'verdicts': {'step': {'nominal': links, 'uncertain': links}}}
 
@@ -114,3 +122,49 @@ def test_results_of_other_scenarios_are_refused_naming_both():
     other['verdicts'] = {'ramp': other['verdicts']['step']}
     with pytest.raises(UserError, match='b does not judge the same .* as a'):
         budget_study([('a', _result(16, 10)), ('b', other)], TWO)
+
+
+def test_a_chance_verdict_changes_the_pairwise_ranking_but_not_the_family_wise_one():
+    """
+    A p that passes alone but not Holm changes only the pairwise ranking.
+
+    Six pairs at 0.05: a p of 0.02 is "<" on its own but not after Holm (0.05 / 6 for the
+    first step), so its coming and going leaves the family-wise ranking settled; a p at the
+    smallest 8 seeds allow (0.0078 < 0.0083) passes Holm at both budgets and is kept.
+    """
+    chance = [('a', _result(16, 10, '<', p1=0.02)), ('b', _result(36, 20))]
+    res = budget_study(chance, TWO)
+    assert res['settled_at'] is None and res['changes'][0]['n_changed'] == 2
+    assert res['changes'][0]['n_changed_family_wise'] == 0
+    assert res['settled_at_family_wise'] == 'a'
+    fw = res['budgets'][0]['family_wise']
+    assert fw['family_size'] == 6 and fw['not_ties'] == [] and fw['detectable']
+    assert fw['first_step_level'] == pytest.approx(0.05 / 6)
+    strong = budget_study([('a', _result(16, 10, '<')), ('b', _result(36, 20, '<'))], TWO)
+    assert strong['budgets'][1]['family_wise']['not_ties'] == [
+        ['step', 'nominal', 1, 'flc', 'pd', '>'], ['step', 'uncertain', 1, 'flc', 'pd', '>']]
+    assert strong['settled_at_family_wise'] == 'a'
+    gone = budget_study([('a', _result(16, 10, '<')), ('b', _result(36, 20))], TWO)
+    assert gone['changes'][0]['changed_family_wise'][0] == [
+        'step', 'nominal', 1, 'flc', 'pd', '>', '~']
+    assert gone['settled_at_family_wise'] is None
+    text = budget_markdown(strong)
+    assert '- family-wise: step nominal link 1: flc > pd' in text
+    assert 'Settled at, family-wise: a' in text
+
+
+def test_seeds_too_few_for_holm_never_settle_the_family_wise_ranking():
+    """
+    Seeds too few for any p to pass Holm's first step leave "settled" unclaimed.
+
+    With 6 seeds no p can be below 0.031, above Holm's 0.05 / 6: every pair is a tie
+    whatever the data, so "no change" there is blindness and does not count as settled.
+    """
+    six = list(range(6))
+    res = budget_study([('a', _result(16, 10, seeds=six)), ('b', _result(36, 20, seeds=six))],
+                       TWO)
+    assert res['changes'][0]['n_changed_family_wise'] == 0
+    fw = res['budgets'][0]['family_wise']
+    assert not fw['detectable'] and fw['smallest_possible_p'] == pytest.approx(2 / 2 ** 6)
+    assert res['settled_at_family_wise'] is None and res['settled_at'] == 'a'
+    assert '| no (smallest p 0.031 vs 0.0083) |' in budget_markdown(res)

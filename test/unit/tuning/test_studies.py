@@ -85,3 +85,41 @@ def test_matched_pd_box_spans_the_fuzzy_linearised_gains():
         pd_box='matched')) is None
     with pytest.raises(UserError, match="unknown pd box 'wide'"):
         StudySettings(pd_box='wide').validate()
+
+
+def test_seeds_taken_from_a_finished_study_change_no_number(monkeypatch):
+    """
+    Seeds taken from a finished run equal the same seeds tuned again, to the bit.
+
+    Seeds 0..2 with seeds 0 and 1 taken from a run of seeds 0 and 1 equal seeds 0..2 run
+    straight through, and only seed 2 is tuned. The seeds are tuned
+    independently of each other, so this is what taking them must give. The file is read
+    back from JSON, as --seeds-from reads it. A seed tuned in another box than the round's
+    is tuned again; a result of another budget is refused.
+    """
+    import json
+    from puma_fuzzy_ctc.tuning import studies
+    from puma_fuzzy_ctc.tuning.seeds_from import reusable_seeds
+    three = StudySettings(seeds=(0, 1, 2), population=9, generations=1, draws=1,
+                          scenarios=('ramp',), tune_duration=0.3)
+    straight = table2_study(three, modes=('pd',))
+    first = json.loads(json.dumps(table2_study(TINY, modes=('pd',))))
+    tuned, task = [], studies._tune_task
+
+    def counted(t):
+        tuned.append(t[1])
+        return task(t)
+    monkeypatch.setattr(studies, '_tune_task', counted)
+    reuse = reusable_seeds(first, three, 'first.json')
+    more = table2_study(three, modes=('pd',), reuse=reuse)
+    assert tuned == [2]
+    assert more['modes'] == straight['modes']
+    assert more['settings']['reused_seeds'] == {'pd': [0, 1]}
+    first['modes']['pd']['bounds']['kd'][0] /= 2      # as if tuned in another box
+    tuned.clear()
+    table2_study(three, modes=('pd',), reuse=reusable_seeds(first, three, 'f.json'))
+    assert tuned == [0, 1, 2]
+    bigger = StudySettings(seeds=(0, 1, 2), population=16, generations=1, draws=1,
+                           scenarios=('ramp',), tune_duration=0.3)
+    with pytest.raises(UserError, match=r'other population \(population 9\)'):
+        reusable_seeds(first, bigger, 'f.json')
