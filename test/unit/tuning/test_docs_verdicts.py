@@ -430,3 +430,65 @@ def test_family_wise_sentences_match_the_json():
     text = ' '.join((DOCS / 'paper_reading.md').read_text().split())
     assert (f"sinusoid, p = {held['p_value']:.1g})" in text
             and f"link 2, p = {table['p_value']:.2g})" in text)
+
+
+def test_twelve_seed_sentences_match_the_json():
+    """
+    docs/tuning.md "Twelve seeds", paper_reading.md: 64 x 240 with seeds 0..11.
+
+    All twelve seeds taken from the two files (none tuned), the errors of seeds 0-7 equal
+    the eight-seed file's, every gain open; 5 verdicts not ties at 0.05, one left by Holm
+    (pd < lyapunov, step link 2, uncertain, 12 of 12 seeds); the eight-seed budget rows are
+    not family-wise detectable.
+    """
+    twelve = json.loads((DOCS / 'paper_study_12seeds' / '64x240' / 'table2.json').read_text())
+    eight = json.loads((DOCS / 'paper_study_open_64x240' / 'table2.json').read_text())
+    s = twelve['settings']
+    assert s['seeds'] == list(range(12)) and (s['population'], s['generations']) == (64, 240)
+    assert s['reused_seeds'] == {m: list(range(12)) for m in ('pd', 'flc', 'lyapunov')}
+    for mode, entry in twelve['modes'].items():
+        assert entry['per_seed'][:8] == eight['modes'][mode]['per_seed'], mode
+        assert not any(f for g in entry['gains'].values() for fl in g['at_bound'].values()
+                       for f in fl), mode
+    fw = twelve['family_wise']
+    assert (fw['family_size'], fw['not_ties'], fw['smallest_possible_p']) == (36, 5, 2 / 2 ** 12)
+    assert [(r['where'], r['a'], r['verdict'], r['b']) for r in fw['remaining']] == [
+        ('step / uncertain / link 2', 'pd', '<', 'lyapunov')]
+    (v,) = [v for v in twelve['verdicts']['step']['uncertain'][1]
+            if {v['a'], v['b']} == {'pd', 'lyapunov'}]
+    pd, lyap = (v['values_a'], v['values_b']) if v['a'] == 'pd' else (v['values_b'],
+                                                                      v['values_a'])
+    assert all(a < b for a, b in zip(pd, lyap))
+    assert [f'{sum(x) / 12:.5f}' for x in (pd, lyap)] == ['0.20783', '0.20861']
+    tuning_md = ' '.join((DOCS / 'tuning.md').read_text().split())
+    assert 'IAE 0.20783 against 0.20861, 0.4 %' in tuning_md
+    # the other four: (case, link, lower, higher, seeds lower of 12, p)
+    rows = set()
+    for case, links in twelve['verdicts']['step'].items():
+        for j, pairs in enumerate(links):
+            for v in pairs:
+                if v['verdict'] == '~':
+                    continue
+                low, high, lv, hv = ((v['a'], v['b'], v['values_a'], v['values_b'])
+                                     if v['verdict'] == '<' else
+                                     (v['b'], v['a'], v['values_b'], v['values_a']))
+                rows.add((case, j + 1, low, high, sum(x < y for x, y in zip(lv, hv)),
+                          f"{v['p_value']:.2g}"))
+    assert rows == {('uncertain', 2, 'pd', 'lyapunov', 12, '0.00049'),
+                    ('uncertain', 2, 'pd', 'flc', 11, '0.0024'),
+                    ('uncertain', 1, 'pd', 'flc', 10, '0.012'),
+                    ('nominal', 1, 'lyapunov', 'pd', 9, '0.034'),
+                    ('uncertain', 1, 'lyapunov', 'flc', 10, '0.027')}
+    assert not any(v['verdict'] != '~' for links in twelve['verdicts']['ramp'].values()
+                   for pairs in links for v in pairs)
+    for text in ('(11 of 12, p = 0.0024)', '(10 of 12, p = 0.012)', '(9 of 12, p = 0.034)',
+                 '(10 of 12, p = 0.027)'):
+        assert text in tuning_md, text
+    costs = [f"{sum(g['cost'] for g in twelve['modes'][m]['gains'].values()) / 12:.4f}"
+             for m in ('pd', 'flc', 'lyapunov')]
+    assert costs == ['0.1224', '0.1220', '0.1221']
+    assert 'Mean tuned cost 0.1224 (pd), 0.1220 (flc), 0.1221 (Lyapunov FLCTC)' in tuning_md
+    for name in ('budget.json', 'all_modes/budget.json'):
+        paper = json.loads((DOCS / 'paper_study_budget' / name).read_text())
+        assert not any(b['family_wise']['detectable'] for b in paper['budgets']), name
+        assert paper['settled_at_family_wise'] is None
