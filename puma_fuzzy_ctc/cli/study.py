@@ -144,8 +144,10 @@ def _resumed_modes(partial, settings, modes):
                         f'({", ".join(differ) or "no modes"}); give the same options, or '
                         'another --out')
     done = {m: e for m, e in data['modes'].items() if m in modes}
+    reused = {m: v for m, v in (data['settings'].get('reused_seeds') or {}).items()
+              if m in done}
     return done, {'file': str(partial), 'modes': sorted(done),
-                  'cluster': data['settings'].get('cluster')}
+                  'cluster': data['settings'].get('cluster'), 'reused_seeds': reused}
 
 
 def _reused_seeds(files, settings):
@@ -214,6 +216,8 @@ def _table2(args, out, progress, cluster):
                               indent=1)))
     if resumed:
         result['settings']['resumed_from'] = resumed
+        if resumed['reused_seeds']:     # what the stopped run took for the modes it finished
+            result['settings'].setdefault('reused_seeds', {}).update(resumed['reused_seeds'])
     if args.boxes_from:
         result['settings']['boxes_from'] = args.boxes_from
     if args.seeds_from:

@@ -251,6 +251,26 @@ def test_seeds_from_reads_the_files_and_refuses_what_it_cannot_take(monkeypatch,
         assert code == 2 and len(err) == 1 and words in err[0], (words, err)
 
 
+def test_a_resumed_run_keeps_the_seeds_its_stopped_run_took(monkeypatch, tmp_path):
+    """
+    --resume with --seeds-from: the modes the stopped run finished keep its reused_seeds.
+
+    The partial file is the 16 x 10 result with every mode finished, marked as if pd's
+    seeds had come from files; the resumed run tunes nothing and must still say so.
+    """
+    source = Path(__file__).resolve().parents[3] / 'docs' / 'paper_study_open' / 'table2.json'
+    data = json.loads(source.read_text())
+    data['settings'].update(reused_seeds={'pd': [0, 1, 2, 3, 4, 5]}, start_boxes={})
+    (tmp_path / 'table2.partial.json').write_text(json.dumps(data))
+    monkeypatch.setattr('puma_fuzzy_ctc.tuning.studies._tuned_entry', _no_study)
+    assert cli_main(['study', 'table2', '--seeds', *map(str, range(6)), '--population', '16',
+                     '--generations', '10', '--open-rounds', '2', '--modes', 'pd', 'flc',
+                     'lyapunov', 'fgs', '--resume', '--out', str(tmp_path)]) == 0
+    out = json.loads((tmp_path / 'table2.json').read_text())['settings']
+    assert out['reused_seeds'] == {'pd': [0, 1, 2, 3, 4, 5]}
+    assert out['resumed_from']['modes'] == ['fgs', 'flc', 'lyapunov', 'pd']
+
+
 @pytest.mark.parametrize('study, option', [
     ('robustness', ['--results', 'a.json']), ('heldout', ['--boxes-from', 'a.json']),
     ('effort', ['--resume']), ('table2', ['--gains', 'g.yaml']),
