@@ -183,8 +183,11 @@ def _tune_seeds(mode, settings, rules, progress, label, bounds, cluster, reuse=N
     taken = {s: r for s, r in (reuse or {}).items() if s in settings.seeds and r.box == box}
     todo = [s for s in settings.seeds if s not in taken]
     if progress:
-        also = f'; seeds {sorted(taken)} taken from {taken[min(taken)].source}' if taken \
-            else ''
+        sources = {}
+        for s, r in sorted(taken.items()):
+            sources.setdefault(r.source, []).append(s)
+        also = ''.join(f'; seeds {seeds} taken from {source}'
+                       for source, seeds in sources.items())
         progress(f'{label}: tuning seeds {todo} ({cluster.to_dict()["where"]}){also}')
     tuned = dict(zip(todo, cluster.map(_tune_task, [(mode, seed, settings, rules, bounds)
                                                     for seed in todo]) if todo else []))

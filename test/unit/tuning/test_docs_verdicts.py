@@ -492,3 +492,37 @@ def test_twelve_seed_sentences_match_the_json():
         paper = json.loads((DOCS / 'paper_study_budget' / name).read_text())
         assert not any(b['family_wise']['detectable'] for b in paper['budgets']), name
         assert paper['settled_at_family_wise'] is None
+
+
+def test_twelve_seed_box_sentences_match_the_json():
+    """
+    docs/tuning.md "Twelve seeds": seeds 8-11 at 64 x 480 widened two boxes.
+
+    flc's and Lyapunov FLCTC's boxes were widened, and flc's seeds 9 and 11 slid along
+    Kp Ku = constant.
+    """
+    new = json.loads((DOCS / 'paper_study_12seeds' / '64x480' / 'seeds_8_11'
+                      / 'table2.json').read_text())['modes']
+    old = json.loads((DOCS / 'paper_study_open_64x480' / 'table2.json').read_text())['modes']
+    assert [b['any_at_bound'] for b in new['pd']['boxes']] == [False]
+    assert [b['any_at_bound'] for b in new['flc']['boxes']] == [True, False]
+    assert old['flc']['bounds']['kp'] == [0.5, 50.0] and new['flc']['bounds']['kp'] == [0.125,
+                                                                                        200.0]
+    assert [b['any_at_bound'] for b in new['lyapunov']['boxes']] == [True, True, False]
+    assert old['lyapunov']['bounds']['kp'][0] == 0.5 and old['lyapunov']['bounds']['ku'][1] \
+        == 12800
+    assert new['lyapunov']['bounds']['kp'][0] == 0.125
+    assert new['lyapunov']['bounds']['ku'][1] == 51200
+    flc = new['flc']['gains']
+    assert [f"{flc[s]['kp'][0]:.3f}" for s in ('9', '11')] == ['0.271', '0.248']
+    assert [round(flc[s]['ku'][0]) for s in ('9', '11')] == [8651, 11523]
+    assert [round(flc[s]['kp'][0] * flc[s]['ku'][0]) for s in ('9', '11')] == [2341, 2857]
+    assert [f"{flc[s]['cost']:.4f}" for s in ('9', '11')] == ['0.1214', '0.1211']
+    eight = old['flc']['gains'].values()
+    products = [g['kp'][0] * g['ku'][0] for g in eight]
+    assert (round(min(products)), round(max(products))) == (1050, 6149)
+    assert (f"{min(g['kp'][0] for g in eight):.1f}", f"{max(g['kp'][0] for g in eight):.1f}",
+            round(min(g['ku'][0] for g in eight)), round(max(g['ku'][0] for g in eight))) == (
+        '2.4', '10.5', 136, 2589)
+    assert (f"{min(g['cost'] for g in eight):.4f}", f"{max(g['cost'] for g in eight):.4f}") == (
+        '0.1213', '0.1225')
