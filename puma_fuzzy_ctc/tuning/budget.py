@@ -31,7 +31,7 @@ with one line naming the file.
 """
 
 from puma_fuzzy_ctc.errors import UserError
-from puma_fuzzy_ctc.evaluation.paired import family_wise, paired_verdict, smallest_wilcoxon_p
+from puma_fuzzy_ctc.evaluation.paired import family_wise, paired_verdict
 
 __all__ = ['budget_study', 'budget_markdown', 'verdict_map', 'family_wise_map']
 
@@ -91,7 +91,7 @@ def family_wise_map(result, modes):
     return out, holm
 
 
-def _entry(name, result, chosen):
+def _entry(name, result, chosen, fw_map, holm):
     settings = result['settings']
     modes = {m: e for m, e in result['modes'].items() if m in chosen}
     missing = sorted(set(chosen) - set(modes))
@@ -99,8 +99,6 @@ def _entry(name, result, chosen):
         raise UserError(f'{name} has no mode {", ".join(missing)}; choose --modes among '
                         f'{", ".join(sorted(result["modes"]))}')
     verdicts = verdict_map(result, chosen)
-    fw_map, holm = family_wise_map(result, chosen)
-    seeds = len(settings['seeds'])
     return {
         'name': name,
         'population': settings['population'], 'generations': settings['generations'],
@@ -113,9 +111,7 @@ def _entry(name, result, chosen):
             'family_size': holm['family_size'], 'alpha': holm['alpha'],
             'first_step_level': (holm['alpha'] / holm['family_size']
                                  if holm['family_size'] else None),
-            'smallest_possible_p': holm.get('smallest_possible_p',
-                                            smallest_wilcoxon_p(seeds)
-                                            if settings.get('test') == 'wilcoxon' else None),
+            'smallest_possible_p': holm.get('smallest_possible_p'),
             'smallest_p': holm['smallest_p'], 'detectable': holm['detectable'],
             'not_ties': [list(k) + [v] for k, v in sorted(fw_map.items()) if v != '~']},
         'cost': {m: [e['gains'][str(s)]['cost'] for s in settings['seeds']]
@@ -182,17 +178,17 @@ def budget_study(results, modes, test='wilcoxon', alpha=0.05):
     for name, result in results:
         _check(name, result)
     modes = tuple(modes)
-    entries = []
+    entries, maps, family = [], [], []
     for name, r in results:
-        try:
-            entries.append(_entry(name, r, modes))
+        try:     # a hand-made or truncated file fails here, in one line naming it
+            maps.append(verdict_map(r, modes))
+            family.append(family_wise_map(r, modes))
+            entries.append(_entry(name, r, modes, *family[-1]))
         except (KeyError, TypeError, AttributeError) as exc:
             raise UserError(f'{name}: not a `study table2` result (unreadable: {exc!r}); give the '
                             f'table2.json a `study table2` run wrote') from None
-    maps = [verdict_map(r, modes) for _, r in results]
-    fw_maps = [family_wise_map(r, modes)[0] for _, r in results]
     changes = [_changes(entries[i - 1], entries[i], maps[i - 1], maps[i], test, alpha,
-                        fw_maps[i - 1], fw_maps[i])
+                        family[i - 1][0], family[i][0])
                for i in range(1, len(entries))]
     return {'settings': {'modes': list(modes), 'test': test, 'alpha': alpha,
                          'files': [name for name, _ in results],
