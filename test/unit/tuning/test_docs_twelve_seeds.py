@@ -180,14 +180,14 @@ def test_twelve_seeds_at_64x480_keep_the_one_family_wise_verdict():
 
 def test_the_family_wise_ranking_settles_at_64x240():
     """
-    docs/tuning.md "Where the ranking settles": `study budget` over the two twelve-seed runs.
+    docs/tuning.md "Where the ranking settles": `study budget` over the twelve-seed runs.
 
-    The written budget.json is what `budget_study` gives for the two files now; both budgets
-    detectable and open, no family-wise verdict changes (settled at 64 x 240), while 6
-    uncorrected verdicts change and the fuzzy modes' tuned costs still fall.
+    The written budget.json is what `budget_study` gives for the three files now; every
+    budget detectable and open; the one family-wise verdict appears at 64 x 240 and 64 x 480
+    changes none (settled at 64 x 240), while 9 and 6 uncorrected verdicts change and the
+    fuzzy modes' tuned costs still fall.
     """
-    names = ['docs/paper_study_12seeds/64x240/table2.json',
-             'docs/paper_study_12seeds/64x480/table2.json']
+    names = [f'docs/paper_study_12seeds/64x{g}/table2.json' for g in (120, 240, 480)]
     written = _load('paper_study_12seeds', 'budget', 'budget.json')
     again = budget_study([(n, json.loads((DOCS.parent / n).read_text())) for n in names],
                          ('pd', 'flc', 'lyapunov'))
@@ -198,17 +198,56 @@ def test_the_family_wise_ranking_settles_at_64x240():
     assert all(all(b['open'].values()) and b['family_wise']['detectable']
                for b in written['budgets'])
     assert [b['family_wise']['not_ties'] for b in written['budgets']] == [
-        [['step', 'uncertain', 2, 'lyapunov', 'pd', '>']]] * 2
-    (change,) = written['changes']
-    assert (change['n_changed_family_wise'], change['n_changed']) == (0, 6)
-    assert written['settled_at_family_wise'] == names[0] and written['settled_at'] is None
-    cost = {m: (v['verdict'], f"{v['p_value']:.2g}") for m, v in change['cost_verdicts'].items()}
-    assert change['cost_verdicts']['flc']['a'] == names[1]      # a: the larger budget
-    assert cost == {'flc': ('<', '0.012'), 'lyapunov': ('<', '0.0049'), 'pd': ('~', '0.13')}
+        []] + [[['step', 'uncertain', 2, 'lyapunov', 'pd', '>']]] * 2
+    assert [(c['n_changed_family_wise'], c['n_changed']) for c in written['changes']] == [
+        (1, 9), (0, 6)]
+    assert written['settled_at_family_wise'] == names[1] and written['settled_at'] is None
+    cost = [{m: (v['verdict'], f"{v['p_value']:.2g}") for m, v in c['cost_verdicts'].items()}
+            for c in written['changes']]
+    assert written['changes'][1]['cost_verdicts']['flc']['a'] == names[2]   # a: the larger
+    assert cost == [{'flc': ('<', '0.016'), 'lyapunov': ('<', '0.0049'), 'pd': ('~', '0.052')},
+                    {'flc': ('<', '0.012'), 'lyapunov': ('<', '0.0049'), 'pd': ('~', '0.13')}]
     tuning_md, reading = _text('tuning.md'), _text('paper_reading.md')
     assert '`settled_at_family_wise` is **64 x 240** (15 360 evaluations per seed)' in tuning_md
-    assert '6 of its 36 verdicts change from 64 x 240 to 64 x 480' in tuning_md
+    assert ('9 of its 36 verdicts change from 64 x 120 to 64 x 240 and 6 from 64 x 240 to '
+            '64 x 480') in tuning_md
+    assert 'as they did from 64 x 120 (p = 0.016 and 0.0049; pd p = 0.052)' in tuning_md
     assert '(flc p = 0.012, Lyapunov FLCTC p = 0.0049, seed-paired; pd\'s do not, p = 0.13)' \
         in tuning_md
-    assert 'the family-wise ranking has settled at 64 x 240' in reading
+    assert ('twelve seeds at 64 x 120 have none that passes Holm, so the family-wise ranking '
+            'has settled at 64 x 240') in reading
     assert 'tuned costs still fall (p = 0.012 and 0.0049)' in reading
+
+
+def test_twelve_seeds_at_64x120_have_no_family_wise_verdict():
+    """
+    docs/tuning.md "And with half the budget": seeds 0-7 taken, 8-11 tuned, all open.
+
+    7 verdicts not ties at 0.05, none after Holm; pd < Lyapunov FLCTC on step link 2
+    (uncertain) and pd below both fuzzy laws on ramp link 1 among them.
+    """
+    r = _load('paper_study_12seeds', '64x120', 'table2.json')
+    eight = _load('paper_study_open_64x120', 'table2.json')['modes']
+    s = r['settings']
+    assert s['seeds'] == list(range(12)) and (s['population'], s['generations']) == (64, 120)
+    assert s['reused_seeds'] == {m: list(range(8)) for m in ('pd', 'flc', 'lyapunov')}
+    assert _all_open(r)
+    for mode, entry in r['modes'].items():
+        assert entry['per_seed'][:8] == eight[mode]['per_seed'], mode
+        assert [b['any_at_bound'] for b in entry['boxes']] == [False], mode
+        assert entry['bounds'] == eight[mode]['bounds'], mode
+    fw = r['family_wise']
+    assert (fw['not_ties'], fw['remaining'], f"{fw['smallest_p']:.2g}") == (7, [], '0.012')
+    rows = {row[:5]: row[6] for row in _not_tie_rows(r)}
+    assert len(rows) == 7 and rows[('step', 'uncertain', 2, 'pd', 'lyapunov')] == '0.042'
+    for case in ('nominal', 'uncertain'):
+        assert (rows[('ramp', case, 1, 'pd', 'flc')],
+                rows[('ramp', case, 1, 'pd', 'lyapunov')]) == ('0.012', '0.034')
+    costs = [f"{sum(g['cost'] for g in r['modes'][m]['gains'].values()) / 12:.4f}"
+             for m in ('pd', 'flc', 'lyapunov')]
+    assert costs == ['0.1234', '0.1225', '0.1229']
+    tuning_md = _text('tuning.md')
+    for text in ('7 of its 36 verdicts are not ties at 0.05 and none survives Holm (smallest '
+                 'p 0.012 against 0.0014)', '(p = 0.042)', '(p = 0.012 and 0.034)',
+                 'Mean tuned cost 0.1234 (pd), 0.1225 (flc), 0.1229 (Lyapunov FLCTC)'):
+        assert text in tuning_md, text
