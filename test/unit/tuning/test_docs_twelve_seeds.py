@@ -251,3 +251,60 @@ def test_twelve_seeds_at_64x120_have_no_family_wise_verdict():
                  'p 0.012 against 0.0014)', '(p = 0.042)', '(p = 0.012 and 0.034)',
                  'Mean tuned cost 0.1234 (pd), 0.1225 (flc), 0.1229 (Lyapunov FLCTC)'):
         assert text in tuning_md, text
+
+
+def _held_rows(result):
+    """(case, link, lower, higher) of every held-out verdict not a tie."""
+    rows = set()
+    for case, links in result['verdicts'].items():
+        for j, pairs in enumerate(links):
+            for v in pairs:
+                if v['verdict'] != '~':
+                    low, high = (v['a'], v['b']) if v['verdict'] == '<' else (v['b'], v['a'])
+                    rows.add((case, j + 1, low, high))
+    return rows
+
+
+def test_the_held_out_family_wise_verdict_moves_with_the_budget():
+    """
+    docs/tuning.md "Held-out with the twelve-seed gains", paper_reading.md.
+
+    Each budget's held-out study (the seeds' own gains, 72 pairs) keeps one verdict after
+    Holm, a different one at each budget, 12 of 12 seeds each; uncorrected 6, 10, 6 not
+    ties, 0 shared between 64 x 120 and 64 x 240, 3 between 64 x 240 and 64 x 480.
+    """
+    held = {g: _load('paper_study_12seeds', f'64x{g}', 'heldout', 'heldout.json')
+            for g in (120, 240, 480)}
+    kept, rows = {}, {}
+    for g, r in held.items():
+        assert r['settings']['table2_settings']['generations'] == g
+        assert r['settings']['seeds'] == [str(s) for s in range(12)]
+        fw = r['family_wise']
+        assert fw['family_size'] == 72
+        (x,) = fw['remaining']
+        assert x['p_value'] == 2 / 2 ** 12          # every seed one way
+        case, link = x['where'].split(' / link ')
+        (v,) = [v for v in r['verdicts'][case][int(link) - 1]
+                if {v['a'], v['b']} == {x['a'], x['b']}]
+        low, high = ((v['values_a'], v['values_b']) if v['verdict'] == '<' else
+                     (v['values_b'], v['values_a']))
+        assert all(a < b for a, b in zip(low, high))
+        kept[g] = (x['where'], x['a'], x['verdict'], x['b'],
+                   f'{sum(low) / 12:.4g}', f'{sum(high) / 12:.4g}')
+        rows[g] = _held_rows(r)
+    assert kept == {
+        120: ('step 1 rad, plant +30 % / link 1', 'pd', '<', 'flc', '0.2504', '0.2568'),
+        240: ('step 0.5 rad / link 3', 'pd', '>', 'lyapunov', '0.04805', '0.04935'),
+        480: ('step 1 rad, plant +30 % / link 3', 'flc', '<', 'lyapunov', '0.1384', '0.1429')}
+    assert [len(rows[g]) for g in (120, 240, 480)] == [6, 10, 6]
+    assert rows[120] & rows[240] == set()
+    assert rows[240] & rows[480] == {('step 0.5 rad', 1, 'lyapunov', 'pd'),
+                                     ('step 1 rad, plant +30 %', 2, 'pd', 'lyapunov'),
+                                     ('step 1 rad, plant +30 %', 3, 'pd', 'lyapunov')}
+    tuning_md = _text('tuning.md')
+    for g, (_, _, _, _, lo, hi) in kept.items():
+        assert f'| 64 x {g} |' in tuning_md and f'| {lo} against {hi} |' in tuning_md
+    assert 'Uncorrected, 6, 10 and 6 pairs are not ties' in tuning_md
+    assert 'Family-wise each budget keeps exactly one, and a different one each time' in tuning_md
+    assert 'At the budget where Table 2\'s family-wise ranking settles, the held-out one has ' \
+        'not.' in _text('paper_reading.md')
