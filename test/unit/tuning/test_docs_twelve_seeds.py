@@ -308,3 +308,22 @@ def test_the_held_out_family_wise_verdict_moves_with_the_budget():
     assert 'Family-wise each budget keeps exactly one, and a different one each time' in tuning_md
     assert 'At the budget where Table 2\'s family-wise ranking settles, the held-out one has ' \
         'not.' in _text('paper_reading.md')
+
+
+def test_the_settled_gains_converge_from_every_initial_error():
+    """docs/tuning.md "Held-out with the twelve-seed gains": stability with 64 x 240's gains."""
+    stability = _load('paper_study_12seeds', '64x240', 'stability', 'stability.json')
+    gains_file = 'docs/paper_study_12seeds/64x240/table2_gains.yaml'
+    assert stability['settings']['gains_file'] == gains_file
+    table2 = _load('paper_study_12seeds', '64x240', 'table2.json')['modes']
+    for mode, gains in stability['settings']['gains'].items():   # each mode's lowest-cost seed
+        best = min(table2[mode]['gains'].values(), key=lambda g: g['cost'])
+        assert gains['kp'] == best['kp'] and gains['kd'] == best['kd'], mode
+    runs = [run for joints in stability['modes'].values() for joint in joints.values()
+            for run in joint['runs']]
+    assert len(runs) == 3 * 3 * 11 and all(run['converged'] for run in runs)
+    assert (min(r['e0'] for r in runs), max(r['e0'] for r in runs)) == (-2.3, 2.3)
+    for name in ('effort.json', 'robustness.json', 'mismatch/mismatch.json'):
+        out = _load('paper_study_12seeds', '64x240', *name.split('/'))
+        assert out['settings']['gains_file'].endswith('paper_study_12seeds/64x240/'
+                                                      'table2_gains.yaml'), name
