@@ -20,6 +20,27 @@ ARMS = ('/arm1', '/arm2')
 _NS = 1_000_000_000
 
 
+#: The name the graph gives an endpoint whose node it has not learnt yet (discovery sees
+#: the endpoint first; on a busy host the node's name can follow it by seconds).
+_UNKNOWN = '_NODE_NAME_UNKNOWN_'
+
+
+def _named_endpoints(watcher, topic, procs):
+    """Return ``topic``'s (publishers, subscribers) as {(namespace, node)}, every node named."""
+    found = {}
+
+    def named():
+        node = watcher.node
+        found['pubs'] = {(i.node_namespace, i.node_name)
+                         for i in node.get_publishers_info_by_topic(topic)}
+        found['subs'] = {(i.node_namespace, i.node_name)
+                         for i in node.get_subscriptions_info_by_topic(topic)}
+        return not any(n == _UNKNOWN for _, n in found['pubs'] | found['subs'])
+
+    watcher.wait_for(named, 30, procs, f'the graph to name the nodes of {topic}')
+    return found['pubs'], found['subs']
+
+
 class _Watcher(Probe):
     """The probe, recording both arms' loop topics and the root ones (none of its own)."""
 
@@ -92,10 +113,7 @@ def test_two_namespaced_arms_run_side_by_side_without_cross_talk(tmp_path, domai
                                     ('effort_controller/commands', 'controller', 'plant'),
                                     ('reference/trajectory', 'reference', 'controller')):
                 name = f'{ns}/{topic}'
-                pubs = {(i.node_namespace, i.node_name)
-                        for i in watcher.node.get_publishers_info_by_topic(name)}
-                subs = {(i.node_namespace, i.node_name)
-                        for i in watcher.node.get_subscriptions_info_by_topic(name)}
+                pubs, subs = _named_endpoints(watcher, name, procs)
                 assert pubs == {(ns, pub)}, (name, pubs)
                 assert (ns, sub) in subs and not any(n == other for n, _ in subs), subs
         # one /diagnostics for all: statuses named "<node>: <task>", told apart by node

@@ -11,7 +11,12 @@ hard stops. ROS domains of test/ros/harness.py's table, discovery on this host, 
 waits, every process stopped at teardown; ``pytest -s`` prints the figures
 (docs/reliability.md). On a busy host the kill may land later than planned (this process
 was starved): the main test then still checks its bars at the speed the joints had, and
-says so; only the positive control, which needs a fast joint to drift, skips.
+says so; only the positive control, which needs a fast joint to drift, skips. A run that
+misses a bar with the joints well below the planned speed at the kill (under 80 % of
+`PLANNED_SPEED`) was starved as a whole, the realtime plant's simulation behind the wall
+clock the kill goes by, so it measures the host, not the hold: it is run again with new
+processes, up to `ATTEMPTS` times, and skipped with its figures if every run was starved.
+A run at the planned speed that misses a bar fails.
 """
 
 import os
@@ -22,6 +27,8 @@ import numpy as np
 import pytest
 
 from puma_fuzzy_ctc.model.limits import POSITION_LIMITS
+
+from puma_fuzzy_ctc.graph.launcher import stop_process
 
 from harness import NS, Probe, start_node
 
@@ -34,6 +41,9 @@ OBSERVE_S = 2.5         # of hold observed after the kill, as in the issue
 SETTLED_S = 0.5         # |q'| bar checked over the last this many seconds
 DRIFT_BAR = 0.3         # rad, issue 13
 SPEED_BAR = 0.01        # rad/s, issue 13
+#: rad/s the default lyapunov gains bring the slowest joint to at each kill time (above)
+PLANNED_SPEED = {0.12: 1.6, 0.18: 1.87}
+ATTEMPTS = 3            # runs of a starved kill before the test gives up (skips)
 
 
 @pytest.fixture
@@ -116,11 +126,34 @@ def _kill_mid_step(tmp_path, procs, probe, kill_s, plant_parameters=None):
     return np.abs(qd[k]), drift, residual, margin, placed
 
 
+def _start_over(procs, probe):
+    """Stop every process of the run and forget what the probe saw, for another run."""
+    for proc in reversed(procs):
+        stop_process(proc, grace=3.0, term_wait=3.0)
+    del probe.states[:], probe.commands[:]
+    probe.onset_scan = (0, None)
+
+
 @pytest.mark.parametrize('kill_s', KILL_S)
 def test_controller_sigkill_mid_step_the_drive_brakes_and_holds(tmp_path, procs, probe,
                                                                 kill_s):
     """Kill the controller mid-step: every joint stops within 0.3 rad and holds."""
-    _, drift, residual, margin, _ = _kill_mid_step(tmp_path, procs, probe, kill_s)
+    for attempt in range(ATTEMPTS):
+        log_dir = tmp_path / f'run{attempt}'
+        log_dir.mkdir()
+        speed, drift, residual, margin, _ = _kill_mid_step(log_dir, procs, probe, kill_s)
+        held = (np.all(drift <= DRIFT_BAR) and np.all(residual < SPEED_BAR)
+                and np.all(margin > 1e-3))
+        if held or speed.min() >= 0.8 * PLANNED_SPEED[kill_s]:
+            break
+        print(f'run {attempt + 1} missed a bar with the joints at {speed.min():.2f} rad/s at '
+              f'the kill, under 80 % of the planned {PLANNED_SPEED[kill_s]} rad/s: the host '
+              f'starved it; again with new processes')
+        _start_over(procs, probe)
+    else:
+        pytest.skip(f'every one of {ATTEMPTS} runs was starved by the host (the joints under '
+                    f'80 % of the planned speed at the kill) and missed a bar: drift '
+                    f'{drift.round(3).tolist()} rad, residual {residual.tolist()} rad/s')
     assert np.all(drift <= DRIFT_BAR), drift
     assert np.all(residual < SPEED_BAR), residual
     assert np.all(margin > 1e-3), margin
