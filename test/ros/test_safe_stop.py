@@ -26,9 +26,8 @@ import time
 import numpy as np
 import pytest
 
-from puma_fuzzy_ctc.model.limits import POSITION_LIMITS
-
 from puma_fuzzy_ctc.graph.launcher import stop_process
+from puma_fuzzy_ctc.model.limits import POSITION_LIMITS
 
 from harness import NS, Probe, start_node
 

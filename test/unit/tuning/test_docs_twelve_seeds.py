@@ -11,6 +11,8 @@ from pathlib import Path
 
 from puma_fuzzy_ctc.tuning.budget import budget_study
 
+from _verdict_rows import not_ties
+
 DOCS = Path(__file__).resolve().parents[3] / 'docs'
 TWELVE = DOCS / 'paper_study_12seeds'
 
@@ -25,19 +27,7 @@ def _text(name):
 
 def _not_tie_rows(result):
     """(scenario, case, link, lower, higher, seeds lower, p) of every verdict not a tie."""
-    rows = set()
-    for scenario, cases in result['verdicts'].items():
-        for case, links in cases.items():
-            for j, pairs in enumerate(links):
-                for v in pairs:
-                    if v['verdict'] == '~':
-                        continue
-                    low, high, lv, hv = ((v['a'], v['b'], v['values_a'], v['values_b'])
-                                         if v['verdict'] == '<' else
-                                         (v['b'], v['a'], v['values_b'], v['values_a']))
-                    rows.add((scenario, case, j + 1, low, high,
-                              sum(x < y for x, y in zip(lv, hv)), f"{v['p_value']:.2g}"))
-    return rows
+    return set(not_ties(result['verdicts']))
 
 
 def _all_open(result):
@@ -253,18 +243,6 @@ def test_twelve_seeds_at_64x120_have_no_family_wise_verdict():
         assert text in tuning_md, text
 
 
-def _held_rows(result):
-    """(case, link, lower, higher) of every held-out verdict not a tie."""
-    rows = set()
-    for case, links in result['verdicts'].items():
-        for j, pairs in enumerate(links):
-            for v in pairs:
-                if v['verdict'] != '~':
-                    low, high = (v['a'], v['b']) if v['verdict'] == '<' else (v['b'], v['a'])
-                    rows.add((case, j + 1, low, high))
-    return rows
-
-
 def test_the_held_out_family_wise_verdict_moves_with_the_budget():
     """
     docs/tuning.md "Held-out with the twelve-seed gains", paper_reading.md.
@@ -291,7 +269,7 @@ def test_the_held_out_family_wise_verdict_moves_with_the_budget():
         assert all(a < b for a, b in zip(low, high))
         kept[g] = (x['where'], x['a'], x['verdict'], x['b'],
                    f'{sum(low) / 12:.4g}', f'{sum(high) / 12:.4g}')
-        rows[g] = _held_rows(r)
+        rows[g] = {row[:4] for row in not_ties(r['verdicts'])}   # (case, link, low, high)
     assert kept == {
         120: ('step 1 rad, plant +30 % / link 1', 'pd', '<', 'flc', '0.2504', '0.2568'),
         240: ('step 0.5 rad / link 3', 'pd', '>', 'lyapunov', '0.04805', '0.04935'),

@@ -18,6 +18,8 @@ import pytest
 from puma_fuzzy_ctc.evaluation.paired import paired_verdict, ranking_text
 from puma_fuzzy_ctc.tuning.study import paired_test
 
+from _verdict_rows import not_ties
+
 DOCS = Path(__file__).resolve().parents[3] / 'docs'
 SOURCES = {'table2': DOCS / 'paper_study' / 'verdicts' / 'table2_paired_t.json',
            'lyapunov-tables': DOCS / 'paper_study' / 'verdicts' /
@@ -128,14 +130,7 @@ def test_heldout_sentences_match_the_json():
 
 def _not_ties(data):
     """Return the verdicts of a held-out result that are not ties, as (case, link, low, high)."""
-    out = set()
-    for case, links in data['verdicts'].items():
-        for link, pairs in enumerate(links, start=1):
-            for v in pairs:
-                if v['verdict'] != '~':
-                    low, high = (v['a'], v['b']) if v['verdict'] == '<' else (v['b'], v['a'])
-                    out.add((case, link, low, high))
-    return out
+    return {row[:4] for row in not_ties(data['verdicts'])}
 
 
 def test_heldout_verdicts_at_64x480_against_the_earlier_budgets():
